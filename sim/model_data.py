@@ -22,6 +22,16 @@ Decisions that are ours, not the appendix':
 * The force-torque sensor sits at the sole frame, on a light sole body (0.001 kg, the appendix'
   sole link mass) welded under the ankle-roll link and carrying the foot box.
 * Joint damping 10 N m s/rad (the D gain of table A.1) and armature 0.1 kg m^2 (motor inertia).
+  The appendix' own passive ``<dynamics>`` values (damping 1, Coulomb friction 1; the knee's first
+  tag: damping 0.1, friction 0) are not added on top: the servo's D gain dominates them, and
+  Coulomb friction would make the static stance depend on its history.
+* Contact: foot and floor both use friction 1.0 and ``solref = 0.01 1`` (MuJoCo averages the two
+  geoms' solref, so the floor carries the same value); a box-plane contact gives the four corners.
+* The ``home`` keyframe's ``ctrl`` is not ``q_home`` but ``q_home + tau_g / kp``, the position
+  servo set-points whose spring torque ``kp (ctrl - q)`` holds the static gravity load at exactly
+  ``q_home``.  ``tau_g`` comes from the simulation itself, by the fixed point
+  ``ctrl <- ctrl + (q_home - q_settled)`` of :func:`solve_home_ctrl` (a few 1 s settles); without
+  it the knees sag by about 14 mrad under 42 N m and the CoM drifts about 5 mm.
 
 Run ``python -m sim.model_data`` to regenerate ``sim/models/legs.xml``; a test checks that the
 committed file equals the generated one.
@@ -99,6 +109,8 @@ KP = 3000.0  #: position servo gain [N m/rad], table A.1
 DAMPING = 10.0  #: joint damping [N m s/rad], table A.1 D gain
 ARMATURE = 0.1  #: rotor inertia [kg m^2]
 TIMESTEP = 0.001  #: physics time step [s]
+FRICTION = 1.0  #: sliding friction coefficient of feet and floor [-]
+SOLREF_TIMECONST = 0.01  #: contact time constant [s] (MuJoCo solref[0])
 
 
 @dataclass(frozen=True)
@@ -257,12 +269,10 @@ def _leg_xml(side: str, indent: str) -> str:
         name = f"{side}_{joint}"
         mass, com, inertia = link_inertial(joint, side)
         lo, hi = appendix_joint_range(joint, reflect)
-        full = (inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2],
-                inertia[1, 2])
+        full = (inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2])
         lines.append(f'{pad}<body name="{name}_link" pos="{_fmt(offsets[joint])}">')
         lines.append(
-            f'{pad}  <joint name="{name}" axis="{_fmt(JOINT_AXES[joint])}" '
-            f'range="{lo:.10g} {hi:.10g}"/>'
+            f'{pad}  <joint name="{name}" axis="{_fmt(JOINT_AXES[joint])}" range="{lo:.10g} {hi:.10g}"/>'
         )
         lines.append(
             f'{pad}  <inertial pos="{_fmt(com)}" mass="{mass:.10g}" fullinertia="{_fmt(full)}"/>'
@@ -296,8 +306,12 @@ def base_inertia() -> tuple[float, float, float]:
     return (m / 12 * (b * b + c * c), m / 12 * (a * a + c * c), m / 12 * (a * a + b * b))
 
 
-def mjcf_text(home_qpos: list[float] | None = None) -> str:
-    """The MJCF of the model, as written to ``sim/models/legs.xml``."""
+def mjcf_text(home_qpos: list[float] | None = None, home_ctrl: list[float] | None = None) -> str:
+    """The MJCF of the model, as written to ``sim/models/legs.xml``.
+
+    ``home_qpos`` (MuJoCo order, 19 values) adds the ``home`` keyframe, with servo set-points
+    ``home_ctrl`` (12 values [rad]; default: the joint positions of ``home_qpos``).
+    """
     base_z0 = HIP_DOWN + THIGH + SHANK + ANKLE_TO_SOLE
     actuators = []
     numerics = []
@@ -316,9 +330,10 @@ def mjcf_text(home_qpos: list[float] | None = None) -> str:
         sensors.append(f'    <torque name="{side}_ft_torque" site="{side}_sole_site"/>')
     keyframe = ""
     if home_qpos is not None:
+        ctrl = home_qpos[7:] if home_ctrl is None else home_ctrl
         keyframe = (
             "  <keyframe>\n"
-            f'    <key name="home" qpos="{_fmt(home_qpos)}" ctrl="{_fmt(home_qpos[7:])}"/>\n'
+            f'    <key name="home" qpos="{_fmt(home_qpos)}" ctrl="{_fmt(ctrl)}"/>\n'
             "  </keyframe>\n"
         )
     legs = "\n".join(_leg_xml(side, "      ") for side in SIDES)
@@ -335,7 +350,6 @@ def mjcf_text(home_qpos: list[float] | None = None) -> str:
 <mujoco model="zmp_walk_legs">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{TIMESTEP:g}" integrator="implicitfast" gravity="0 0 -9.81"/>
-  <size nkey="1"/>
   <default>
     <joint damping="{DAMPING:g}" armature="{ARMATURE:g}"/>
     <position inheritrange="0"/>
@@ -343,17 +357,28 @@ def mjcf_text(home_qpos: list[float] | None = None) -> str:
       <geom contype="2" conaffinity="1" rgba="0.7 0.7 0.75 1"/>
     </default>
     <default class="foot">
-      <geom contype="2" conaffinity="1" friction="1.0 0.02 0.001" solref="0.01 1"
-            rgba="0.3 0.3 0.35 1"/>
+      <geom contype="2" conaffinity="1" friction="{FRICTION:g} 0.02 0.001"
+            solref="{SOLREF_TIMECONST:g} 1" rgba="0.3 0.3 0.35 1"/>
+    </default>
+    <default class="floor">
+      <geom contype="1" conaffinity="2" friction="{FRICTION:g} 0.02 0.001"
+            solref="{SOLREF_TIMECONST:g} 1" rgba="0.8 0.85 0.8 1"/>
     </default>
   </default>
+  <visual>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.6 0.6 0.6" specular="0.1 0.1 0.1"/>
+  </visual>
+  <asset>
+    <texture name="floor_grid" type="2d" builtin="checker" rgb1="0.82 0.86 0.82"
+             rgb2="0.68 0.72 0.68" width="256" height="256"/>
+    <material name="floor_grid" texture="floor_grid" texrepeat="10 10" texuniform="true"/>
+  </asset>
   <custom>
 {chr(10).join(numerics)}
   </custom>
   <worldbody>
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" size="0 0 0.05" contype="1" conaffinity="2"
-          friction="1.0 0.02 0.001" rgba="0.8 0.85 0.8 1"/>
+    <geom name="floor" type="plane" size="0 0 0.05" class="floor" material="floor_grid"/>
     <body name="base" pos="0 0 {base_z0:.10g}">
       <freejoint name="root"/>
       <inertial pos="{_fmt(BASE_COM)}" mass="{BASE_MASS:g}" diaginertia="{_fmt(bi)}"/>
@@ -423,9 +448,54 @@ def solve_home(com_height: float = HOME_COM_HEIGHT) -> list[float]:
     return [float(v) for v in q]
 
 
+class HomeCtrlNotConvergedError(RuntimeError):
+    """The gravity-offset fixed point of :func:`solve_home_ctrl` did not converge."""
+
+
+def solve_home_ctrl(
+    home_qpos: list[float],
+    settle: float = 1.0,
+    tol: float = 1e-4,
+    max_iterations: int = 12,
+) -> list[float]:
+    """Servo set-points [rad] that hold the robot standing still at ``home_qpos``.
+
+    A position servo gives ``tau = kp (ctrl - q)``, so ``ctrl = q_home + tau_g / kp`` where
+    ``tau_g`` [N m] is the static joint load of the double stance.  The load depends on how the
+    contacts share the weight, so it is taken from MuJoCo itself: from ``home_qpos`` with zero
+    velocity the model is simulated ``settle`` [s] with the set-points ``ctrl``, then
+    ``ctrl <- ctrl + (q_home - q_settled)`` (equivalently ``q_home + actuator_force / kp``) until
+    the settled joints are within ``tol`` [rad] of ``q_home``.
+    """
+    import mujoco
+
+    q_home = np.asarray(home_qpos, dtype=float)
+    ctrl = q_home[7:].copy()
+    model = mujoco.MjModel.from_xml_string(mjcf_text(list(q_home)))
+    data = mujoco.MjData(model)
+    steps = round(settle / model.opt.timestep)
+    history: list[float] = []
+    for _ in range(max_iterations):
+        mujoco.mj_resetData(model, data)
+        data.qpos[:] = q_home
+        data.ctrl[:] = ctrl
+        for _ in range(steps):
+            mujoco.mj_step(model, data)
+        error = q_home[7:] - data.qpos[7:]
+        history.append(float(np.max(np.abs(error))))
+        ctrl = ctrl + error
+        if history[-1] < tol:
+            return [float(v) for v in ctrl]
+    raise HomeCtrlNotConvergedError(
+        f"home ctrl fixed point: joint error per iteration {history} [rad] did not fall below "
+        f"tol={tol} within max_iterations={max_iterations} (settle={settle} s)"
+    )
+
+
 def write_model(path: Path = MODEL_PATH) -> None:
-    """Regenerate the bundled MJCF with its ``home`` keyframe."""
-    path.write_text(mjcf_text(solve_home()))
+    """Regenerate the bundled MJCF with its ``home`` keyframe (pose and gravity-offset ctrl)."""
+    home = solve_home()
+    path.write_text(mjcf_text(home, solve_home_ctrl(home)))
 
 
 if __name__ == "__main__":  # pragma: no cover

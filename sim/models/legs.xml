@@ -10,7 +10,6 @@
 <mujoco model="zmp_walk_legs">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81"/>
-  <size nkey="1"/>
   <default>
     <joint damping="10" armature="0.1"/>
     <position inheritrange="0"/>
@@ -18,10 +17,22 @@
       <geom contype="2" conaffinity="1" rgba="0.7 0.7 0.75 1"/>
     </default>
     <default class="foot">
-      <geom contype="2" conaffinity="1" friction="1.0 0.02 0.001" solref="0.01 1"
-            rgba="0.3 0.3 0.35 1"/>
+      <geom contype="2" conaffinity="1" friction="1 0.02 0.001"
+            solref="0.01 1" rgba="0.3 0.3 0.35 1"/>
+    </default>
+    <default class="floor">
+      <geom contype="1" conaffinity="2" friction="1 0.02 0.001"
+            solref="0.01 1" rgba="0.8 0.85 0.8 1"/>
     </default>
   </default>
+  <visual>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.6 0.6 0.6" specular="0.1 0.1 0.1"/>
+  </visual>
+  <asset>
+    <texture name="floor_grid" type="2d" builtin="checker" rgb1="0.82 0.86 0.82"
+             rgb2="0.68 0.72 0.68" width="256" height="256"/>
+    <material name="floor_grid" texture="floor_grid" texrepeat="10 10" texuniform="true"/>
+  </asset>
   <custom>
     <numeric name="velocity_limit:left_hip_yaw" data="2.35"/>
     <numeric name="velocity_limit:left_hip_roll" data="2.27"/>
@@ -38,8 +49,7 @@
   </custom>
   <worldbody>
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" size="0 0 0.05" contype="1" conaffinity="2"
-          friction="1.0 0.02 0.001" rgba="0.8 0.85 0.8 1"/>
+    <geom name="floor" type="plane" size="0 0 0.05" class="floor" material="floor_grid"/>
     <body name="base" pos="0 0 0.86053">
       <freejoint name="root"/>
       <inertial pos="0 0 -0.015" mass="37" diaginertia="0.633933333333333 0.555 0.633933333333333"/>
@@ -131,6 +141,6 @@
     <torque name="right_ft_torque" site="right_sole_site"/>
   </sensor>
   <keyframe>
-    <key name="home" qpos="-0.0249310844712979 0 0.750003195522776 1 0 0 0 0 0 -0.665764463950667 1.22974783585447 -0.563983371903802 0 0 0 -0.665764463950667 1.22974783585447 -0.563983371903802 0" ctrl="0 0 -0.665764463950667 1.22974783585447 -0.563983371903802 0 0 0 -0.665764463950667 1.22974783585447 -0.563983371903802 0"/>
+    <key name="home" qpos="-0.0249310844712979 0 0.750003195522776 1 0 0 0 0 0 -0.665764463950667 1.22974783585447 -0.563983371903802 0 0 0 -0.665764463950667 1.22974783585447 -0.563983371903802 0" ctrl="6.98586650517632e-06 -1.48605803061412e-06 -0.665879943767704 1.2163159695198 -0.563944535978485 -0.000547117487566724 -6.98586650517634e-06 1.48605803061276e-06 -0.665879943767704 1.2163159695198 -0.563944535978485 0.000547117487566724"/>
   </keyframe>
 </mujoco>
