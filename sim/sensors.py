@@ -1,0 +1,191 @@
+"""Foot force-torque sensing and the ZMP computed from it (thesis 2.1), as a real robot does.
+
+Each foot carries a 6-axis force-torque sensor (MuJoCo ``force`` + ``torque`` sensors) at its
+sole site, which lies in the sole plane.  MuJoCo reports the wrench that the sensor's body (the
+sole, the child) exerts on its parent, in the site frame; the ground reaction wrench on the foot
+is minus that reading (up to the 1 g sole body's weight), so in static stance the force reading
+points down.  With the ground reaction force ``f`` and moment ``tau`` about the site, both in the
+sole frame, and the site at height ``d`` above the sole plane, the foot's ZMP (centre of
+pressure) in the sole plane is
+
+    p_x = -(tau_y + d f_x) / f_z,        p_y = (tau_x - d f_y) / f_z,
+
+the moment-free point of (2.1).  The combined ZMP of the double support is the normal-force
+weighted mean of the feet in contact,
+
+    p = (f_zL p_L + f_zR p_R) / (f_zL + f_zR),
+
+which is (2.1) applied to the two feet's pressure distributions.  A foot is in contact when its
+normal force exceeds ``contact_threshold``.  Everything is vectorised over the two feet (no
+Python loop, no contact list): one sensordata gather, a few array operations.
+
+The contact list of MuJoCo is deliberately not used here; tests use it as a reference only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+SIDES: tuple[str, str] = ("left", "right")
+
+
+class SensorParameterError(ValueError):
+    """A sensor parameter is out of its allowed range or the model lacks a sensor."""
+
+
+@dataclass(frozen=True)
+class FootSensorParams:
+    """Parameters of the foot force-torque sensing.
+
+    Attributes
+    ----------
+    contact_threshold:
+        Normal force above which a foot counts as in contact [N], >= 0.
+    force_noise_std:
+        Standard deviation of the zero-mean Gaussian noise added to each force component [N], >= 0.
+    torque_noise_std:
+        Standard deviation of the noise added to each torque component [N m], >= 0.
+    seed:
+        Seed of the noise generator (``numpy.random.default_rng``); ``None`` draws fresh entropy.
+    """
+
+    contact_threshold: float = 10.0
+    force_noise_std: float = 0.0
+    torque_noise_std: float = 0.0
+    seed: int | None = 0
+
+    def __post_init__(self) -> None:
+        for name in ("contact_threshold", "force_noise_std", "torque_noise_std"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise SensorParameterError(f"{name} must be finite and >= 0, got {value}")
+
+
+class FootReading(NamedTuple):
+    """One reading of both feet; arrays are indexed (left, right) along their first axis.
+
+    Attributes
+    ----------
+    force:
+        Ground reaction force on each foot, world frame [N], shape (2, 3).
+    torque:
+        Ground reaction moment about each sole site, world frame [N m], shape (2, 3).
+    normal_force:
+        Ground reaction force along each sole's normal [N], shape (2,).
+    in_contact:
+        ``normal_force > contact_threshold``, shape (2,).
+    foot_zmp:
+        Each foot's ZMP (CoP) in the world frame [m], shape (2, 3); for a foot not in contact
+        it is the sole site's position (the ZMP is undefined there), so check ``in_contact``.
+    zmp:
+        Combined ZMP (2.1) in the world frame [m], shape (3,); if no foot is in contact it is the
+        mean of the two sole sites and ``in_contact.any()`` is False.
+    """
+
+    force: np.ndarray
+    torque: np.ndarray
+    normal_force: np.ndarray
+    in_contact: np.ndarray
+    foot_zmp: np.ndarray
+    zmp: np.ndarray
+
+
+class FootForceTorque:
+    """Reads the two feet's force-torque sensors of a MuJoCo model and computes ZMPs.
+
+    The sensors are looked up by name once (``<side>_ft_force``, ``<side>_ft_torque`` at
+    ``<side>_sole_site``); :meth:`read` then costs a few microseconds.  ``sensor_height`` [m] is
+    the height ``d`` of each sole site above its foot's contact plane, taken at construction from
+    the bottom face of the foot box geom ``<side>_foot`` (0 for the bundled model).
+    """
+
+    def __init__(self, model: mujoco.MjModel, params: FootSensorParams | None = None):
+        self.params = params or FootSensorParams()
+        adr: list[np.ndarray] = []
+        sites: list[int] = []
+        heights: list[float] = []
+        for side in SIDES:
+            site_name = f"{side}_sole_site"
+            site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site_name)
+            if site < 0:
+                raise SensorParameterError(f"model: no site named {site_name!r}")
+            for kind, sensor_type in (
+                ("force", mujoco.mjtSensor.mjSENS_FORCE),
+                ("torque", mujoco.mjtSensor.mjSENS_TORQUE),
+            ):
+                name = f"{side}_ft_{kind}"
+                sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+                if sid < 0:
+                    raise SensorParameterError(f"model: no sensor named {name!r}")
+                if model.sensor_type[sid] != sensor_type or model.sensor_objid[sid] != site:
+                    raise SensorParameterError(f"model: sensor {name!r} is not a {kind} at {site_name}")
+                start = int(model.sensor_adr[sid])
+                adr.append(np.arange(start, start + 3))
+            sites.append(site)
+            heights.append(self._site_height(model, site, f"{side}_foot"))
+        self._adr = np.concatenate(adr)  # left F, left T, right F, right T
+        self._sites = np.asarray(sites, dtype=np.intp)
+        #: Height of each sole site above its contact plane [m], shape (2,).
+        self.sensor_height = np.asarray(heights)
+        self._rng = np.random.default_rng(self.params.seed)
+
+    @staticmethod
+    def _site_height(model: mujoco.MjModel, site: int, geom_name: str) -> float:
+        geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, geom_name)
+        if geom < 0 or model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_BOX:
+            raise SensorParameterError(f"model: no foot box geom named {geom_name!r}")
+        if model.geom_bodyid[geom] != model.site_bodyid[site]:
+            raise SensorParameterError(f"model: {geom_name!r} is not on the sensor's body")
+        if not (
+            np.allclose(model.geom_quat[geom], [1, 0, 0, 0])
+            and np.allclose(model.site_quat[site], [1, 0, 0, 0])
+        ):
+            raise SensorParameterError(f"model: {geom_name!r} and its sole site must be body-aligned")
+        bottom = model.geom_pos[geom][2] - model.geom_size[geom][2]
+        return float(model.site_pos[site][2] - bottom)
+
+    def raw(self, data: mujoco.MjData) -> np.ndarray:
+        """The sensors' readings as MuJoCo gives them: shape (2, 2, 3) = (side, force|torque, xyz).
+
+        Site frame; the wrench the sole exerts on its parent [N, N m]; noise added if configured.
+        """
+        values = data.sensordata[self._adr].reshape(2, 2, 3)
+        p = self.params
+        if p.force_noise_std > 0.0:
+            values[:, 0, :] += self._rng.normal(0.0, p.force_noise_std, (2, 3))
+        if p.torque_noise_std > 0.0:
+            values[:, 1, :] += self._rng.normal(0.0, p.torque_noise_std, (2, 3))
+        return values
+
+    def read(self, data: mujoco.MjData) -> FootReading:
+        """Ground reaction wrenches, contact flags, per-foot and combined ZMP (2.1).
+
+        Needs the sensor stage of the current state (after ``mj_step`` or ``mj_forward``).
+        """
+        values = self.raw(data)
+        f = -values[:, 0, :]  # ground reaction on the foot, sole frame
+        t = -values[:, 1, :]
+        fz = f[:, 2]
+        contact = fz > self.params.contact_threshold
+        denom = np.where(contact, fz, 1.0)
+        d = self.sensor_height
+        local = np.zeros((2, 3))
+        local[:, 0] = np.where(contact, -(t[:, 1] + d * f[:, 0]) / denom, 0.0)
+        local[:, 1] = np.where(contact, (t[:, 0] - d * f[:, 1]) / denom, 0.0)
+        local[:, 2] = np.where(contact, -d, 0.0)
+        rot = data.site_xmat[self._sites].reshape(2, 3, 3)
+        pos = data.site_xpos[self._sites]
+        foot_zmp = pos + np.einsum("kij,kj->ki", rot, local)
+        force_w = np.einsum("kij,kj->ki", rot, f)
+        torque_w = np.einsum("kij,kj->ki", rot, t)
+        weight = np.where(contact, fz, 0.0)
+        total = weight.sum()
+        if total > 0.0:
+            zmp = weight @ foot_zmp / total
+        else:
+            zmp = pos.mean(axis=0)
+        return FootReading(force_w, torque_w, fz, contact, foot_zmp, zmp)
