@@ -28,13 +28,17 @@ Decisions that are ours, not the appendix':
 * Contact: foot and floor both use friction 1.0 and ``solref = 0.01 1`` (MuJoCo averages the two
   geoms' solref, so the floor carries the same value); a box-plane contact gives the four corners.
 * The ``home`` keyframe's ``ctrl`` is not ``q_home`` but ``q_home + tau_g / kp``, the position
-  servo set-points whose spring torque ``kp (ctrl - q)`` holds the static gravity load at exactly
-  ``q_home``.  ``tau_g`` comes from the simulation itself, by the fixed point
+  servo set-points whose spring torque ``kp (ctrl - q)`` holds the static gravity load at
+  ``q_home`` (to 1e-4 rad).  ``tau_g`` comes from the simulation itself, by the fixed point
   ``ctrl <- ctrl + (q_home - q_settled)`` of :func:`solve_home_ctrl` (a few 1 s settles); without
   it the knees sag by about 14 mrad under 42 N m and the CoM drifts about 5 mm.
 
+* ``home`` itself: soles flat on the floor at y = +-0.075 m (hip width), the CoM 0.59 m above the
+  soles and above the midpoint of the two sole frames (which lie under the ankle axes, 25 mm
+  behind the foot boxes' centres); the torso (base origin) is then 0.750 m high.
+
 Run ``python -m sim.model_data`` to regenerate ``sim/models/legs.xml``; a test checks that the
-committed file equals the generated one.
+committed file is the generator's text and that its keyframe is what the solvers give.
 """
 
 from __future__ import annotations

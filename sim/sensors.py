@@ -129,6 +129,13 @@ class FootForceTorque:
             heights.append(self._site_height(model, site, f"{side}_foot"))
         self._adr = np.concatenate(adr)  # left F, left T, right F, right T
         self._sites = np.asarray(sites, dtype=np.intp)
+        # Contiguous indices gather as slices (views), which is cheaper than fancy indexing.
+        self._adr_index: slice | np.ndarray = self._adr
+        if np.array_equal(self._adr, np.arange(self._adr[0], self._adr[0] + 12)):
+            self._adr_index = slice(int(self._adr[0]), int(self._adr[0]) + 12)
+        self._site_index: slice | np.ndarray = self._sites
+        if sites[1] == sites[0] + 1:
+            self._site_index = slice(sites[0], sites[0] + 2)
         #: Height of each sole site above its contact plane [m], shape (2,).
         self.sensor_height = np.asarray(heights)
         self._rng = np.random.default_rng(self.params.seed)
@@ -153,7 +160,7 @@ class FootForceTorque:
 
         Site frame; the wrench the sole exerts on its parent [N, N m]; noise added if configured.
         """
-        values = data.sensordata[self._adr].reshape(2, 2, 3)
+        values = data.sensordata[self._adr_index].reshape(2, 2, 3).copy()
         p = self.params
         if p.force_noise_std > 0.0:
             values[:, 0, :] += self._rng.normal(0.0, p.force_noise_std, (2, 3))
@@ -167,25 +174,25 @@ class FootForceTorque:
         Needs the sensor stage of the current state (after ``mj_step`` or ``mj_forward``).
         """
         values = self.raw(data)
-        f = -values[:, 0, :]  # ground reaction on the foot, sole frame
-        t = -values[:, 1, :]
-        fz = f[:, 2]
+        # Columns per foot: ground reaction force, moment about the site, ZMP offset (sole frame).
+        cols = np.empty((2, 3, 3))
+        np.negative(values.transpose(0, 2, 1)[:, :, :2], out=cols[:, :, :2])
+        f = cols[:, :, 0]
+        t = cols[:, :, 1]
+        fz = -values[:, 0, 2]
         contact = fz > self.params.contact_threshold
-        denom = np.where(contact, fz, 1.0)
+        # 1 / f_z in contact (f_z > threshold >= 0 there), else 0.
+        inv = contact / np.maximum(fz, 1e-9)
         d = self.sensor_height
-        local = np.zeros((2, 3))
-        local[:, 0] = np.where(contact, -(t[:, 1] + d * f[:, 0]) / denom, 0.0)
-        local[:, 1] = np.where(contact, (t[:, 0] - d * f[:, 1]) / denom, 0.0)
-        local[:, 2] = np.where(contact, -d, 0.0)
-        rot = data.site_xmat[self._sites].reshape(2, 3, 3)
-        pos = data.site_xpos[self._sites]
-        foot_zmp = pos + np.einsum("kij,kj->ki", rot, local)
-        force_w = np.einsum("kij,kj->ki", rot, f)
-        torque_w = np.einsum("kij,kj->ki", rot, t)
-        weight = np.where(contact, fz, 0.0)
-        total = weight.sum()
-        if total > 0.0:
-            zmp = weight @ foot_zmp / total
-        else:
-            zmp = pos.mean(axis=0)
+        cols[:, 0, 2] = -(t[:, 1] + d * f[:, 0]) * inv
+        cols[:, 1, 2] = (t[:, 0] - d * f[:, 1]) * inv
+        cols[:, 2, 2] = -d * contact
+        world = np.matmul(data.site_xmat[self._site_index].reshape(2, 3, 3), cols)
+        pos = data.site_xpos[self._site_index]
+        force_w = world[:, :, 0]
+        torque_w = world[:, :, 1]
+        foot_zmp = pos + world[:, :, 2]
+        weight = fz * contact
+        total = float(weight.sum())
+        zmp = weight @ foot_zmp / total if total > 0.0 else 0.5 * (pos[0] + pos[1])
         return FootReading(force_w, torque_w, fz, contact, foot_zmp, zmp)

@@ -45,6 +45,20 @@ def _rotation_wxyz(w: float, x: float, y: float, z: float) -> np.ndarray:
     )
 
 
+def _rotate(
+    w: float, x: float, y: float, z: float, vx: float, vy: float, vz: float
+) -> tuple[float, float, float]:
+    """``R(w, x, y, z) @ v`` for a unit quaternion, in plain floats (cheaper than numpy here)."""
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return (
+        vx + w * tx + (y * tz - z * ty),
+        vy + w * ty + (z * tx - x * tz),
+        vz + w * tz + (x * ty - y * tx),
+    )
+
+
 class StateMap:
     """Converts states, joint vectors and generalized forces between MuJoCo and Pinocchio.
 
@@ -137,14 +151,14 @@ class StateMap:
 
     # ------------------------------------------------------------------ checks
     def _vec(self, x: np.ndarray, n: int, name: str) -> np.ndarray:
-        a = np.asarray(x, dtype=float)
+        a = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
         if a.shape != (n,):
             raise StateShapeError(f"{name}: expected shape ({n},), got {a.shape}")
         return a
 
     def _check_quat(self, w: float, x: float, y: float, z: float, name: str) -> None:
         norm = math.sqrt(w * w + x * x + y * y + z * z)
-        if abs(norm - 1.0) > self.quat_tol:
+        if not abs(norm - 1.0) <= self.quat_tol:  # also rejects NaN
             raise StateShapeError(
                 f"{name}: base quaternion norm {norm:.9g} is not within quat_tol={self.quat_tol} of 1"
             )
@@ -153,14 +167,14 @@ class StateMap:
     def q_to_pinocchio(self, qpos: np.ndarray) -> np.ndarray:
         """Pinocchio ``q`` (base xyz [m], quaternion xyzw, joints [rad]) from MuJoCo ``qpos``."""
         qpos = self._vec(qpos, self.nq, "qpos")
-        w, x, y, z = qpos[self._mj_quat]
+        w, x, y, z = qpos[self._mj_quat].tolist()
         self._check_quat(w, x, y, z, "qpos")
         return qpos[self._q_from_mj]
 
     def q_to_mujoco(self, q: np.ndarray) -> np.ndarray:
         """MuJoCo ``qpos`` (quaternion wxyz) from Pinocchio ``q``."""
         q = self._vec(q, self.nq, "q")
-        x, y, z, w = q[3:7]
+        x, y, z, w = q[3:7].tolist()
         self._check_quat(w, x, y, z, "q")
         return q[self._q_to_mj]
 
@@ -180,20 +194,20 @@ class StateMap:
         """Pinocchio ``v`` (base linear [m/s] and angular [rad/s] in the base frame, joints)."""
         qpos = self._vec(qpos, self.nq, "qpos")
         qvel = self._vec(qvel, self.nv, "qvel")
-        w, x, y, z = qpos[self._mj_quat]
+        w, x, y, z = qpos[self._mj_quat].tolist()
         self._check_quat(w, x, y, z, "qpos")
         v = qvel[self._v_from_mj]
-        v[0:3] = _rotation_wxyz(w, x, y, z).T @ v[0:3]
+        v[0:3] = _rotate(w, -x, -y, -z, *v[0:3].tolist())  # R^T: rotation by the conjugate
         return v
 
     def v_to_mujoco(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """MuJoCo ``qvel`` (base linear velocity in world, angular in base frame) from ``(q, v)``."""
         q = self._vec(q, self.nq, "q")
         v = self._vec(v, self.nv, "v")
-        x, y, z, w = q[3:7]
+        x, y, z, w = q[3:7].tolist()
         self._check_quat(w, x, y, z, "q")
         out = v.copy()
-        out[0:3] = _rotation_wxyz(w, x, y, z) @ v[0:3]
+        out[0:3] = _rotate(w, x, y, z, *v[0:3].tolist())
         return out[self._v_to_mj]
 
     def to_pinocchio(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -240,8 +254,8 @@ class StateMap:
         """
         tau = self._vec(tau, self.nv, "tau")
         qpos = self._vec(qpos, self.nq, "qpos")
-        w, x, y, z = qpos[self._mj_quat]
+        w, x, y, z = qpos[self._mj_quat].tolist()
         self._check_quat(w, x, y, z, "qpos")
         out = tau.copy()
-        out[0:3] = _rotation_wxyz(w, x, y, z) @ tau[0:3]
+        out[0:3] = _rotate(w, x, y, z, *tau[0:3].tolist())
         return out[self._v_to_mj]
