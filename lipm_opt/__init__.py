@@ -1,1 +1,55 @@
-"""LIPM boundedness planning with CasADi (thesis chapter 2, 4.3.1.1-4.3.1.2)."""
+"""LIPM boundedness planning with CasADi (thesis chapter 2, 4.3.1.1-4.3.1.2).
+
+Public API::
+
+    from lipm_opt import Lipm, solve_period, solve_step_length, plan_step, quintic_swing
+    lip = Lipm(height=0.59)
+    sol = solve_period(lip, v=0.5, double_support_ratio=0.25, single_support_length=0.1,
+                       n_steps=4, com_pos=0.0, com_vel=1.0, zmp0=0.0)       # case I (2.31)
+    sl = solve_step_length(lip, period=1.0, double_support_ratio=0.1, single_support_length=0.05,
+                           n_steps=3, com_pos=0.0, com_vel=0.1, zmp0=0.0)    # case II (2.33)
+    plan = plan_step(GaitParameters(), com_pos=(x, y), com_vel=(vx, vy), stance_zmp=(x0, y0),
+                     stance_side="left", swing_start=(x, y, z), t0=t)        # 4.3.1.1-4.3.1.2
+"""
+
+from .com import BoundedCom
+from .constrained import ConstrainedSolution, axis_qp, solve_constrained
+from .errors import (
+    ConstrainedSolveError,
+    InvalidParameterError,
+    NoFeasibleRootError,
+    NoRootError,
+    PlanningError,
+)
+from .lipm import Lipm
+from .period import PeriodSolution, solve_period
+from .replan import GaitParameters, StepPlan, plan_step, plan_stop
+from .step_length import Case2Model, StepLengthSolution, case2_model, solve_step_length
+from .swing import SwingTrajectory, quintic_swing
+from .zmp import PiecewiseZmp
+
+__all__ = [
+    "BoundedCom",
+    "Case2Model",
+    "ConstrainedSolution",
+    "ConstrainedSolveError",
+    "GaitParameters",
+    "InvalidParameterError",
+    "Lipm",
+    "NoFeasibleRootError",
+    "NoRootError",
+    "PeriodSolution",
+    "PiecewiseZmp",
+    "PlanningError",
+    "StepLengthSolution",
+    "StepPlan",
+    "SwingTrajectory",
+    "axis_qp",
+    "case2_model",
+    "plan_step",
+    "plan_stop",
+    "quintic_swing",
+    "solve_constrained",
+    "solve_period",
+    "solve_step_length",
+]

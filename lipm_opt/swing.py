@@ -1,0 +1,188 @@
+"""Quintic swing-foot trajectory (4.3.1.2, tables 4.3 and 4.4).
+
+x, y and yaw: one quintic over the swing [t_0, t_0 + T_sw], T_sw = T(1 - r), from the start
+(position, velocity, acceleration) to the landing point (the planned ZMP at the end of the step)
+with zero velocity and acceleration. z: two quintics, up to the apex z_land + h_sw at mid-swing
+(zero velocity and acceleration there, table 4.4) and down to the landing height. After touchdown
+the foot stays at the landing point. Coefficients come from the CasADi-derived quintic
+(:func:`lipm_opt.splines.quintic_matrix`).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from .errors import check_finite, check_range, check_times, check_vector
+from .splines import quintic_matrix
+
+__all__ = ["SwingTrajectory", "quintic_swing"]
+
+
+class SwingTrajectory:
+    """Swing foot position (x, y, z) and yaw over absolute time; hold the landing after touchdown."""
+
+    __slots__ = ("_c_xyyaw", "_c_z", "duration", "landing", "landing_yaw", "start", "t0")
+
+    def __init__(
+        self,
+        t0: float,
+        duration: float,
+        start: np.ndarray,
+        landing: np.ndarray,
+        c_xyyaw: np.ndarray,
+        c_z: np.ndarray,
+        landing_yaw: float,
+    ) -> None:
+        self.t0 = t0
+        self.duration = duration
+        self.start = start
+        self.landing = landing
+        self.landing_yaw = landing_yaw
+        self._c_xyyaw = c_xyyaw  # (3 derivatives, 6 coeffs, 3 channels x, y, yaw)
+        self._c_z = c_z  # (2 pieces, 3 derivatives, 6 coeffs)
+
+    @property
+    def touchdown(self) -> float:
+        """Absolute touchdown time t_0 + T_sw [s]."""
+        return self.t0 + self.duration
+
+    def _local(self, t: object) -> np.ndarray:
+        tt = check_times(t, self.t0)
+        return np.clip(tt - self.t0, 0.0, self.duration)
+
+    @staticmethod
+    def _horner(c: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Σ_k c[k] s^k for c (6, channels) and s (N,): (N, channels)."""
+        sc = s[:, None]
+        out = np.broadcast_to(c[5], (s.shape[0], c.shape[1]))
+        for k in range(4, -1, -1):
+            out = out * sc + c[k]
+        return out
+
+    def evaluate(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(position [m], velocity [m/s], acceleration [m/s²]) at absolute times t, each (N, 3)."""
+        s = self._local(t)
+        half = 0.5 * self.duration
+        second = s > half
+        sz = np.where(second, s - half, s)
+        out = []
+        for der in range(3):
+            xy = self._horner(self._c_xyyaw[der], s)  # (N, 3)
+            cz = self._c_z[second.astype(np.intp), der]  # (N, 6)
+            z = cz[:, 5]
+            for k in range(4, -1, -1):
+                z = z * sz + cz[:, k]
+            out.append(np.column_stack([xy[:, 0], xy[:, 1], z]))
+        return out[0], out[1], out[2]
+
+    def yaw(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(yaw [rad], yaw rate [rad/s], yaw acceleration [rad/s²]) at absolute times t, each (N,)."""
+        s = self._local(t)
+        return tuple(self._horner(self._c_xyyaw[der], s)[:, 2] for der in range(3))  # type: ignore[return-value]
+
+    def __call__(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.evaluate(t)
+
+
+def quintic_swing(
+    start: object,
+    landing: object,
+    t0: float,
+    duration: float,
+    height: float,
+    *,
+    start_vel: object | None = None,
+    start_acc: object | None = None,
+    start_yaw: float = 0.0,
+    landing_yaw: float | None = None,
+    landing_height: float | None = None,
+) -> SwingTrajectory:
+    """Swing-foot trajectory of tables 4.3 and 4.4.
+
+    Parameters
+    ----------
+    start:
+        (x, y, z) of the swing foot at t0 [m] (world frame).
+    landing:
+        (x, y) landing point [m]: the planned ZMP at the end of the step (4.3.1.2); a third entry,
+        if given, is the landing height.
+    t0:
+        Absolute lift-off time [s].
+    duration:
+        Swing time T(1 - r) > 0 [s].
+    height:
+        Apex h_sw above the landing height, reached at mid-swing [m], >= 0.
+    start_vel, start_acc:
+        Initial (x, y, z) velocity [m/s] and acceleration [m/s²] (default 0: the foot at rest).
+    start_yaw, landing_yaw:
+        Yaw at lift-off and touchdown [rad] (landing default: no turn).
+    landing_height:
+        Landing z [m]; default the third entry of ``landing``, else the start z (flat ground,
+        foot starting on it). The thesis uses 0.
+    """
+    p0 = check_vector("start", start, 3)
+    land = np.asarray(landing, dtype=float).reshape(-1)
+    if land.shape[0] == 3:
+        land = check_vector("landing", land, 3)
+    else:
+        land = check_vector("landing", land, 2)
+    t0 = check_finite("t0", t0)
+    dur = check_range("duration", duration, 0.0, math.inf, low_open=True, unit="s")
+    h = check_range("height", height, 0.0, math.inf, unit="m")
+    v0 = np.zeros(3) if start_vel is None else check_vector("start_vel", start_vel, 3)
+    a0 = np.zeros(3) if start_acc is None else check_vector("start_acc", start_acc, 3)
+    yaw0 = check_finite("start_yaw", start_yaw)
+    yaw1 = yaw0 if landing_yaw is None else check_finite("landing_yaw", landing_yaw)
+    if landing_height is not None:
+        z1 = check_finite("landing_height", landing_height)
+    else:
+        z1 = float(land[2]) if land.shape[0] == 3 else float(p0[2])
+    apex = z1 + h
+
+    return _make_swing(p0, land[:2], z1, apex, t0, dur, v0, a0, yaw0, yaw1)
+
+
+@functools.lru_cache(maxsize=256)
+def _swing_maps(duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """(3, 6, 6) maps from boundary values to the coefficients of (x, ẋ, ẍ), full and half swing."""
+    deriv = np.zeros((6, 6))  # coefficients of the derivative: c'_k = (k + 1) c_{k+1}
+    for k in range(5):
+        deriv[k, k + 1] = k + 1.0
+    chain = [np.eye(6), deriv, deriv @ deriv]
+    full = np.stack([d @ quintic_matrix(duration) for d in chain])
+    half = np.stack([d @ quintic_matrix(0.5 * duration) for d in chain])
+    return full, half
+
+
+def _make_swing(
+    p0: np.ndarray,
+    land_xy: np.ndarray,
+    z1: float,
+    apex: float,
+    t0: float,
+    dur: float,
+    v0: np.ndarray,
+    a0: np.ndarray,
+    yaw0: float,
+    yaw1: float,
+) -> SwingTrajectory:
+    """Build the trajectory from validated values (no checks: internal fast path)."""
+    full, half = _swing_maps(dur)
+    bc = np.array(
+        [
+            [p0[0], p0[1], yaw0],
+            [v0[0], v0[1], 0.0],
+            [a0[0], a0[1], 0.0],
+            [land_xy[0], land_xy[1], yaw1],
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0],
+        ]
+    )
+    bz = np.array([[p0[2], apex], [v0[2], 0.0], [a0[2], 0.0], [apex, z1], [0.0, 0.0], [0.0, 0.0]])
+    c_xyyaw = full @ bc  # (3 derivatives, 6, 3)
+    c_z = np.transpose(half @ bz, (2, 0, 1))  # (2 pieces, 3 derivatives, 6)
+    landing3 = np.array([land_xy[0], land_xy[1], z1])
+    return SwingTrajectory(t0, dur, p0, landing3, c_xyyaw, c_z, yaw1)
