@@ -1,1 +1,81 @@
-"""Whole-body cooperation control by QP (thesis 3.2, 4.2, 4.3.1.3-4.3.1.5)."""
+"""Whole-body cooperation control by QP (thesis 3.2, 4.2, 4.3.1.3-4.3.1.5).
+
+Public API::
+
+    from wbc_qp import WholeBodyController, WbcParameters, WbcTargets
+    wbc = WholeBodyController(model, velocity_limits)          # QP (OSQP) by default
+    out = wbc.step(q, "left", targets)                          # out.q_ref -> position servos
+
+plus the building blocks: :class:`Configuration`, stance-fixed Jacobians, tasks, limits, the
+pseudo-inverse baseline, :class:`QpSolver`, :class:`ZmpConstraint`, :class:`Stabilizer`,
+:class:`ZmpLowPass` and :class:`StanceAnkleCompensator`.
+"""
+
+from .configuration import Configuration, other_side, parse_support, stance_fixed_configuration
+from .controller import WbcOutput, WbcParameters, WbcStats, WbcTargets, WholeBodyController
+from .exceptions import QpSolveError, SingularJacobianError, WbcInputError
+from .jacobians import (
+    StanceJacobians,
+    StanceKinematics,
+    double_support_nullspace,
+    stance_jacobians,
+    stance_jacobians_nullspace,
+    thesis_com_jacobian,
+    thesis_swing_jacobian,
+    thesis_torso_angular_jacobian,
+)
+from .limits import Bounds, Constraint, JointLimits
+from .pinv import damped_velocity, pinv_increment, pinv_velocity, pseudo_inverse
+from .qp import OsqpSettings, QpProblem, QpResult, QpSolver, available_solvers
+from .stabilizer import Stabilizer, StabilizerGains, StanceAnkleCompensator, ZmpLowPass, lipm_error_poles
+from .tasks import ComTask, Objective, OrientationTask, PositionTask, Task
+from .zmp_constraint import FootRectangle, ZmpConstraint, convex_hull, halfplanes
+
+__all__ = [
+    "Bounds",
+    "ComTask",
+    "Configuration",
+    "Constraint",
+    "FootRectangle",
+    "JointLimits",
+    "Objective",
+    "OrientationTask",
+    "OsqpSettings",
+    "PositionTask",
+    "QpProblem",
+    "QpResult",
+    "QpSolveError",
+    "QpSolver",
+    "SingularJacobianError",
+    "Stabilizer",
+    "StabilizerGains",
+    "StanceAnkleCompensator",
+    "StanceJacobians",
+    "StanceKinematics",
+    "Task",
+    "WbcInputError",
+    "WbcOutput",
+    "WbcParameters",
+    "WbcStats",
+    "WbcTargets",
+    "WholeBodyController",
+    "ZmpConstraint",
+    "ZmpLowPass",
+    "available_solvers",
+    "convex_hull",
+    "damped_velocity",
+    "double_support_nullspace",
+    "halfplanes",
+    "lipm_error_poles",
+    "other_side",
+    "parse_support",
+    "pinv_increment",
+    "pinv_velocity",
+    "pseudo_inverse",
+    "stance_fixed_configuration",
+    "stance_jacobians",
+    "stance_jacobians_nullspace",
+    "thesis_com_jacobian",
+    "thesis_swing_jacobian",
+    "thesis_torso_angular_jacobian",
+]

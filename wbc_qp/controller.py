@@ -1,0 +1,426 @@
+"""The per-tick whole-body cooperation controller (4.8, 4.12) — pseudo-inverse or QP.
+
+One call per control tick::
+
+    out = wbc.step(q, support, targets)      # q: measured Pinocchio configuration (19,)
+    q_ref = out.q_ref                        # = q_joints + δq (4.12), to the position servos
+
+**Formulation: 12 variables, the stance foot as base** (the thesis' formulation, section 3.2). The
+variables are the joint velocities qdot; the floating base is eliminated through the stance-foot
+constraint (:mod:`wbc_qp.jacobians`), so the fixed stance foot holds exactly (no equality left to
+solver tolerance), joint limits are plain boxes on the variables, and the dense QP is 12 x 12 (an 18-
+variable form with the stance foot as an equality gives the same solution at a larger cost).
+
+**Tasks and rows** (4.13): CoM (3), swing foot position (3) and orientation (3), torso orientation (3)
+— a square 12 x 12 stack. (4.12): the CoM x, y rows take the stabilizer's velocity command
+(``targets.com_xy_velocity``); without it they use K_po (A.1), i.e. (4.8).
+
+**Double support:** the ``double_support_base`` foot is the base; the other foot is held by an
+equality ``J_foot qdot = v_foot`` (its feedback toward its target placement) in the QP; the objective
+keeps CoM and torso (6 rows for the 6 remaining degrees of freedom). The pseudo-inverse keeps the
+12-row stack with that foot's target held, as in the squat of 4.2.
+
+**δt of (4.12)** is ``gain_time`` (default 8 ms), separate from the control period: with position
+servos δq = qdot δt is the servo error and δt acts as a stiffness (K δt must stay < 2).
+
+**Priorities by weights** (QP): CoM x, y highest, then CoM z and the swing foot position, then the
+orientations; a damping μ |qdot|² keeps straight-knee postures well posed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from .configuration import Configuration, other_side, parse_support
+from .exceptions import (
+    QpSolveError,
+    SingularJacobianError,
+    WbcInputError,
+    check_finite_vector,
+    check_positive,
+    check_rotation,
+)
+from .jacobians import StanceKinematics
+from .limits import VELOCITY_MODES, JointLimits
+from .pinv import damped_velocity
+from .qp import OsqpSettings, QpProblem, QpSolver
+from .tasks import ComTask, OrientationTask, PositionTask
+from .zmp_constraint import ZmpConstraint
+
+METHODS = ("qp", "pinv", "pinv_damped")
+FALLBACKS = ("pinv", "raise")
+
+
+def _vec3(values: tuple[float, ...]) -> np.ndarray:
+    return np.asarray(values, dtype=float)
+
+
+@dataclass(frozen=True)
+class WbcParameters:
+    """Gains and settings of the whole-body controller (SI units).
+
+    Attributes:
+        com_gain: K_po CoM rows (x, y, z) of (A.1) [1/s]; z is k_zc of (4.16).
+        swing_position_gain: K_sw,po of (A.1)/(4.16) [1/s].
+        swing_orientation_gain: K_sw,or of (A.1) [1/s].
+        torso_orientation_gain: K_0,or of (A.1) [1/s].
+        gain_time: δt of (4.12) [s]: δq = qdot δt. A stiffness with position servos (7-10 ms
+            worked at 1 kHz); K δt < 2 is required for every gain K.
+        control_period: time between calls [s] (ZMP prediction, reference-rate limit).
+        com_xy_weight, com_z_weight, swing_position_weight, swing_orientation_weight,
+        torso_orientation_weight: QP task weights (priorities), > 0.
+        damping: μ of the QP/damped pseudo-inverse regularisation ``μ |qdot|²``, >= 0.
+        position_margin: kept from the joint position limits [rad].
+        velocity_mode: reading of the velocity limits, see :mod:`wbc_qp.limits`.
+        velocity_limit_scale: factor on the model's velocity limits, > 0.
+        double_support_base: foot used as the base in double support ("left"/"right").
+        solver: QP solver name (qpsolvers), "osqp" by default.
+        native_solver: native OSQP workspace / direct DAQP call (else qpsolvers), see :class:`QpSolver`.
+        osqp: explicit OSQP settings.
+        primal_tol, dual_tol: residual check of QP solutions (see :class:`~wbc_qp.qp.QpSolver`).
+    """
+
+    com_gain: tuple[float, float, float] = (150.0, 100.0, 75.0)
+    swing_position_gain: tuple[float, float, float] = (140.0, 140.0, 140.0)
+    swing_orientation_gain: tuple[float, float, float] = (90.0, 90.0, 75.0)
+    torso_orientation_gain: tuple[float, float, float] = (55.0, 55.0, 55.0)
+    gain_time: float = 0.008
+    control_period: float = 0.001
+    com_xy_weight: float = 1000.0
+    com_z_weight: float = 100.0
+    swing_position_weight: float = 100.0
+    swing_orientation_weight: float = 10.0
+    torso_orientation_weight: float = 10.0
+    damping: float = 1e-6
+    position_margin: float = 0.0
+    velocity_mode: str = "reference_rate"
+    velocity_limit_scale: float = 1.0
+    double_support_base: str = "left"
+    solver: str = "osqp"
+    native_solver: bool = True
+    osqp: OsqpSettings = field(default_factory=OsqpSettings)
+    primal_tol: float = 1e-5
+    dual_tol: float = 1e-5
+
+    def __post_init__(self) -> None:
+        check_positive("gain_time", self.gain_time)
+        check_positive("control_period", self.control_period)
+        for name in (
+            "com_xy_weight",
+            "com_z_weight",
+            "swing_position_weight",
+            "swing_orientation_weight",
+            "torso_orientation_weight",
+            "velocity_limit_scale",
+        ):
+            check_positive(name, getattr(self, name))
+        check_positive("damping", self.damping, allow_zero=True)
+        check_positive("position_margin", self.position_margin, allow_zero=True)
+        kmax = 0.0
+        for name in (
+            "com_gain",
+            "swing_position_gain",
+            "swing_orientation_gain",
+            "torso_orientation_gain",
+        ):
+            g = np.asarray(getattr(self, name), dtype=float)
+            if g.shape != (3,) or not np.all(np.isfinite(g)) or np.any(g < 0.0):
+                raise WbcInputError(
+                    f"{name} must be 3 finite gains in [0, inf) [1/s], got {getattr(self, name)}"
+                )
+            kmax = max(kmax, float(g.max()))
+        if kmax * self.gain_time >= 2.0:
+            raise WbcInputError(
+                f"gain_time must be < 2 / max gain = {2.0 / kmax:.4f} s (discrete P loop stability), "
+                f"got {self.gain_time}"
+            )
+        if self.velocity_mode not in VELOCITY_MODES:
+            raise WbcInputError(
+                f"velocity_mode must be one of {VELOCITY_MODES}, got {self.velocity_mode!r}"
+            )
+        if self.double_support_base not in ("left", "right"):
+            raise WbcInputError(
+                f"double_support_base must be 'left' or 'right', got {self.double_support_base!r}"
+            )
+
+    def task_weights(self) -> np.ndarray:
+        """Weights (12,) of the rows CoM (3), swing position (3), swing orientation (3), torso (3)."""
+        return np.concatenate(
+            [
+                [self.com_xy_weight, self.com_xy_weight, self.com_z_weight],
+                np.full(3, self.swing_position_weight),
+                np.full(3, self.swing_orientation_weight),
+                np.full(3, self.torso_orientation_weight),
+            ]
+        )
+
+
+@dataclass
+class WbcTargets:
+    """References of one tick, world frame (SI).
+
+    Attributes:
+        com_position: P_c,ref [m]; its x, y are used only without ``com_xy_velocity`` (4.8).
+        left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation:
+            sole references [m], [3x3]; the base (stance) foot's are ignored.
+        torso_rotation: R_0,ref (4.6) [3x3].
+        com_xy_velocity: stabilizer command (ẋ_c, ẏ_c) of (4.10) [m/s] or None.
+        com_velocity: CoM feed-forward velocity [m/s] added to the command, or None.
+        swing_velocity: swing-foot feed-forward twist (linear; angular) [m/s, rad/s] or None.
+    """
+
+    com_position: np.ndarray
+    left_foot_position: np.ndarray
+    left_foot_rotation: np.ndarray
+    right_foot_position: np.ndarray
+    right_foot_rotation: np.ndarray
+    torso_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    com_xy_velocity: np.ndarray | None = None
+    com_velocity: np.ndarray | None = None
+    swing_velocity: np.ndarray | None = None
+
+    @classmethod
+    def hold(cls, config: Configuration) -> WbcTargets:
+        """Targets equal to the current state of ``config`` (torso reference: its current rotation)."""
+        return cls(
+            com_position=config.com.copy(),
+            left_foot_position=config.sole("left").translation.copy(),
+            left_foot_rotation=config.sole("left").rotation.copy(),
+            right_foot_position=config.sole("right").translation.copy(),
+            right_foot_rotation=config.sole("right").rotation.copy(),
+            torso_rotation=config.base_rotation.copy(),
+        )
+
+    def foot(self, side: str) -> tuple[np.ndarray, np.ndarray]:
+        """(position, rotation) reference of a sole."""
+        if side == "left":
+            return self.left_foot_position, self.left_foot_rotation
+        return self.right_foot_position, self.right_foot_rotation
+
+    def __setattr__(self, name: str, value: object) -> None:
+        """Every assignment is validated (the message names the field and its allowed values)."""
+        object.__setattr__(self, name, _validate_target_field(name, value))
+
+    def validate(self) -> None:
+        """Re-validate all fields (after in-place edits of their arrays)."""
+        for name in _TARGET_FIELDS:
+            _validate_target_field(name, getattr(self, name))
+
+
+_TARGET_FIELDS: dict[str, tuple[str, int]] = {
+    "com_position": ("vector", 3),
+    "left_foot_position": ("vector", 3),
+    "left_foot_rotation": ("rotation", 3),
+    "right_foot_position": ("vector", 3),
+    "right_foot_rotation": ("rotation", 3),
+    "torso_rotation": ("rotation", 3),
+    "com_xy_velocity": ("optional", 2),
+    "com_velocity": ("optional", 3),
+    "swing_velocity": ("optional", 6),
+}
+
+
+def _validate_target_field(name: str, value: object) -> object:
+    kind, size = _TARGET_FIELDS.get(name, ("other", 0))
+    if kind == "vector" or (kind == "optional" and value is not None):
+        return check_finite_vector(name, value, size)
+    if kind == "rotation":
+        return check_rotation(name, value)
+    return value
+
+
+class WbcOutput(NamedTuple):
+    """Result of one tick.
+
+    Attributes:
+        qdot: joint velocities [rad/s] (12,).
+        dq: δq = qdot δt [rad] (4.12).
+        q_ref: q_joints + δq [rad], the position-servo references.
+        task_velocity: commanded task velocities (12,) in stack order [m/s, rad/s].
+        task_residual: ``|J qdot - v|_inf`` [m/s, rad/s] (0 for an exact solve).
+        method: "pinv", "pinv_damped", "qp/<solver>" or "pinv(fallback)".
+        base_side: the foot used as base.
+    """
+
+    qdot: np.ndarray
+    dq: np.ndarray
+    q_ref: np.ndarray
+    task_velocity: np.ndarray
+    task_residual: float
+    method: str
+    base_side: str
+
+
+@dataclass
+class WbcStats:
+    """Counters over the controller's life."""
+
+    ticks: int = 0
+    qp_solves: int = 0
+    qp_failures: int = 0
+    fallbacks: int = 0
+    last_error: str = ""
+
+
+class WholeBodyController:
+    """Whole-body cooperation control: pseudo-inverse (3.33, 4.12) or QP (module docstring).
+
+    Args:
+        model: Pinocchio model (free flyer + 12 leg joints).
+        velocity_limits: joint velocity limits [rad/s] (12,), e.g.
+            ``sim.robot.velocity_limit_vector(model)``.
+        params: gains and settings.
+        method: "qp" (default), "pinv" (plain inverse, the thesis) or "pinv_damped".
+        zmp_constraint: optional :class:`~wbc_qp.zmp_constraint.ZmpConstraint` (QP only).
+        fallback: on a QP failure, "pinv" (damped pseudo-inverse, counted in :attr:`stats`) or
+            "raise" (re-raise :class:`~wbc_qp.exceptions.QpSolveError`).
+        sole_frames, base_frame: frame names, see :class:`~wbc_qp.configuration.Configuration`.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        velocity_limits: np.ndarray,
+        params: WbcParameters | None = None,
+        method: str = "qp",
+        zmp_constraint: ZmpConstraint | None = None,
+        fallback: str = "pinv",
+        sole_frames: dict[str, str] | None = None,
+        base_frame: str = "base",
+    ) -> None:
+        if method not in METHODS:
+            raise WbcInputError(f"method must be one of {METHODS}, got {method!r}")
+        if fallback not in FALLBACKS:
+            raise WbcInputError(f"fallback must be one of {FALLBACKS}, got {fallback!r}")
+        if zmp_constraint is not None and method != "qp":
+            raise WbcInputError("zmp_constraint needs method='qp'")
+        self.params = p = params or WbcParameters()
+        self.method, self.fallback = method, fallback
+        self.config = Configuration(model, sole_frames, base_frame)
+        nj = self.config.nj
+        vel = np.asarray(velocity_limits, dtype=float)
+        if vel.shape != (nj,):
+            raise WbcInputError(f"velocity_limits must have shape ({nj},), got {vel.shape}")
+        self.limits = JointLimits(
+            self.config.lower,
+            self.config.upper,
+            vel * p.velocity_limit_scale,
+            p.position_margin,
+            p.velocity_mode,
+        )
+        self.kinematics = StanceKinematics(self.config)
+        self.com_task = ComTask(p.com_gain)
+        self.swing_position_task = PositionTask(p.swing_position_gain, name="swing_position")
+        self.swing_orientation_task = OrientationTask(p.swing_orientation_gain, name="swing_orientation")
+        self.torso_task = OrientationTask(p.torso_orientation_gain, name="torso_orientation")
+        self.weights = p.task_weights()
+        self.zmp_constraint = zmp_constraint
+        self.qp = QpSolver(p.solver, p.osqp, p.native_solver, p.primal_tol, p.dual_tol)
+        self.stats = WbcStats()
+        self.previous_reference: np.ndarray | None = None
+        self.previous_com_velocity: np.ndarray | None = None
+        self.last_jacobian = np.zeros((12, nj))
+        self.last_qp = None
+        self._double_rows = np.r_[0:3, 9:12]
+        self._eye = np.eye(nj)
+
+    def reset(self) -> None:
+        """Forget the previous reference, the previous CoM velocity and warm starts."""
+        self.previous_reference = None
+        self.previous_com_velocity = None
+        self.qp.reset()
+
+    # ------------------------------------------------------------------ per tick
+    def task_velocities(self, targets: WbcTargets, base: str) -> np.ndarray:
+        """Commanded stack velocity v (12,) of (4.8)/(4.12) at the current configuration."""
+        cfg = self.config
+        v = np.empty(12)
+        e_c = targets.com_position - cfg.com
+        v[0:3] = self.com_task.velocity_with_command(e_c, targets.com_xy_velocity)
+        if targets.com_velocity is not None:
+            v[0:3] += targets.com_velocity
+        swing = other_side(base)
+        p_ref, r_ref = targets.foot(swing)
+        v[3:6] = self.swing_position_task.gain @ (p_ref - cfg.sole_position[swing])
+        v[6:9] = self.swing_orientation_task.world_velocity(cfg.sole_rotation[swing], r_ref)
+        if targets.swing_velocity is not None:
+            v[3:9] += targets.swing_velocity
+        v[9:12] = self.torso_task.world_velocity(cfg.base_rotation, targets.torso_rotation)
+        return v
+
+    def step(self, q: np.ndarray, support: str, targets: WbcTargets) -> WbcOutput:
+        """One control tick: kinematics, tasks, solve, integrate (4.12).
+
+        Args:
+            q: measured configuration (nq,) in Pinocchio's convention.
+            support: "left", "right" (single support on that foot) or "double".
+            targets: references of this tick.
+        """
+        parse_support(support)
+        p = self.params
+        cfg = self.config.update(q)
+        base = p.double_support_base if support == "double" else support
+        j = self.kinematics.compute(base).stacked
+        self.last_jacobian = j
+        v = self.task_velocities(targets, base)
+        if not np.isfinite(v).all():
+            raise WbcInputError("targets must be finite: the task velocity (4.12) has NaN/inf entries")
+        self.stats.ticks += 1
+        if self.method == "qp":
+            try:
+                qdot = self._solve_qp(j, v, support, cfg)
+                label = f"qp/{self.qp.name}"
+            except QpSolveError as exc:
+                self.stats.qp_failures += 1
+                self.stats.last_error = str(exc)
+                if self.fallback == "raise":
+                    raise
+                self.stats.fallbacks += 1
+                qdot = damped_velocity(j, v, max(p.damping, 1e-9), self.weights)
+                label = "pinv(fallback)"
+        elif self.method == "pinv":
+            try:
+                qdot = np.linalg.solve(j, v)
+            except np.linalg.LinAlgError as exc:
+                raise SingularJacobianError(
+                    f"stacked task Jacobian (4.13) is singular ({exc})", j.copy(), 0.0
+                ) from exc
+            label = "pinv"
+        else:
+            qdot = damped_velocity(j, v, p.damping, self.weights)
+            label = "pinv_damped"
+        dq = qdot * p.gain_time
+        q_ref = cfg.q[7:] + dq
+        self.previous_reference = q_ref
+        self.previous_com_velocity = j[0:2] @ qdot
+        residual = float(np.max(np.abs(j @ qdot - v)))
+        return WbcOutput(qdot, dq, q_ref, v, residual, label, base)
+
+    def _solve_qp(self, j: np.ndarray, v: np.ndarray, support: str, cfg: Configuration) -> np.ndarray:
+        p = self.params
+        w = self.weights
+        if support == "double":
+            rows = self._double_rows
+            jo, vo, wo = j[rows], v[rows], w[rows]
+            a_eq, b_eq = j[3:9], v[3:9]
+        else:
+            jo, vo, wo = j, v, w
+            a_eq = b_eq = None
+        jw = jo.T * wo
+        h = jw @ jo
+        if p.damping:
+            h += p.damping * self._eye
+        c = -(jw @ vo)
+        bounds = self.limits.bounds(cfg.q[7:], p.gain_time, p.control_period, self.previous_reference)
+        g = hg = None
+        if self.zmp_constraint is not None:
+            prev = self.previous_com_velocity if self.previous_com_velocity is not None else v[0:2]
+            g, hg = self.zmp_constraint.constraint(cfg, support, j[0:2], prev, p.control_period)
+        self.stats.qp_solves += 1
+        res = self.qp.solve(QpProblem(h, c, g, hg, a_eq, b_eq, bounds.lower, bounds.upper))
+        self.last_qp = res
+        return res.x

@@ -1,0 +1,159 @@
+"""Joint limits as constraints on the QP variable, the joint velocity qdot [rad/s].
+
+The controller sends ``q_ref = q + qdot δt`` (4.12), δt being the gain time (a stiffness with
+position servos, not the control period; see :class:`~wbc_qp.controller.WbcParameters`). Limits
+act on that reference:
+
+* **position**: ``q_min + margin <= q_ref <= q_max - margin`` (the model's joint ranges);
+* **velocity**, one of three readings (``velocity_mode``):
+
+  - ``"reference_rate"`` (default): the reference moves no faster than the velocity limit,
+    ``|q_ref - q_ref,prev| <= v_max dt`` with dt the control period. With position servos δq is the
+    servo error (torque = k_p δq); this bounds how fast the plan moves the joints without bounding
+    that error (a bound on δq made a prototype fall; see the project's walking notes).
+  - ``"increment"``: ``|q_ref - q| <= v_max δt``, i.e. ``|qdot| <= v_max``: right when δq is the motion
+    itself (kinematic use, δt = dt, where both readings coincide).
+  - ``"none"``: position limits only.
+
+Feasible by construction (pink#206): the position interval is clipped into the interval the velocity
+limit allows around its anchor (q_ref,prev or q). Where they overlap this is their intersection;
+otherwise the reference moves toward the range at the limit speed. The lower bound never exceeds
+the upper bound, whatever the measured state.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .exceptions import WbcInputError, check_positive
+
+VELOCITY_MODES = ("reference_rate", "increment", "none")
+
+
+class Constraint(NamedTuple):
+    """Linear inequality ``G x <= h``."""
+
+    G: np.ndarray
+    h: np.ndarray
+
+
+class Bounds(NamedTuple):
+    """Box ``lower <= x <= upper`` on the joint velocities [rad/s]."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def as_constraint(self) -> Constraint:
+        """The same box as ``G x <= h`` with ``G = [I; -I]``."""
+        n = self.lower.shape[0]
+        eye = np.eye(n)
+        return Constraint(np.vstack([eye, -eye]), np.concatenate([self.upper, -self.lower]))
+
+
+class JointLimits:
+    """Position and velocity limits of the 12 joints, turned into bounds on qdot.
+
+    Args:
+        lower, upper: joint position range [rad] (12,).
+        velocity: joint velocity limits v_max [rad/s] (12,), > 0.
+        margin: kept away from the position limits [rad], >= 0 and < half the range.
+        velocity_mode: ``"reference_rate"``, ``"increment"`` or ``"none"`` (module docstring).
+    """
+
+    def __init__(
+        self,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        velocity: np.ndarray,
+        margin: float = 0.0,
+        velocity_mode: str = "reference_rate",
+    ) -> None:
+        lo = np.asarray(lower, dtype=float)
+        hi = np.asarray(upper, dtype=float)
+        vel = np.asarray(velocity, dtype=float)
+        n = lo.shape[0]
+        if lo.ndim != 1 or hi.shape != (n,) or vel.shape != (n,):
+            raise WbcInputError(
+                "lower, upper, velocity must be (n,) arrays of one size, "
+                f"got {lo.shape}, {hi.shape}, {vel.shape}"
+            )
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
+            raise WbcInputError("joint position limits must be finite with upper > lower")
+        if not np.all(np.isfinite(vel)) or np.any(vel <= 0.0):
+            raise WbcInputError(f"velocity limits must be finite and in (0, inf) [rad/s], got {vel}")
+        m = check_positive("margin", margin, allow_zero=True)
+        if np.any(2.0 * m >= hi - lo):
+            raise WbcInputError(
+                f"margin must be < half the smallest joint range ({0.5 * np.min(hi - lo):.4f} rad), "
+                f"got {m}"
+            )
+        if velocity_mode not in VELOCITY_MODES:
+            raise WbcInputError(f"velocity_mode must be one of {VELOCITY_MODES}, got {velocity_mode!r}")
+        self.lower = lo + m
+        self.upper = hi - m
+        self.velocity = vel
+        self.velocity_mode = velocity_mode
+
+    def scaled(self, factor: float) -> JointLimits:
+        """The same limits with velocity limits multiplied by ``factor`` (> 0)."""
+        f = check_positive("factor", factor)
+        out = JointLimits.__new__(JointLimits)
+        out.lower, out.upper, out.velocity, out.velocity_mode = (
+            self.lower,
+            self.upper,
+            self.velocity * f,
+            self.velocity_mode,
+        )
+        return out
+
+    def reference_interval(
+        self,
+        q: np.ndarray,
+        gain_time: float,
+        control_period: float,
+        previous_reference: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Admissible interval of q_ref [rad], feasible by construction (module docstring)."""
+        if self.velocity_mode == "none":
+            return self.lower, self.upper
+        if self.velocity_mode == "increment":
+            anchor, half = q, self.velocity * gain_time
+        else:
+            anchor = q if previous_reference is None else previous_reference
+            half = self.velocity * control_period
+        a_lo = anchor - half
+        a_hi = anchor + half
+        return np.minimum(np.maximum(self.lower, a_lo), a_hi), np.minimum(
+            np.maximum(self.upper, a_lo), a_hi
+        )
+
+    def bounds(
+        self,
+        q: np.ndarray,
+        gain_time: float,
+        control_period: float,
+        previous_reference: np.ndarray | None = None,
+    ) -> Bounds:
+        """Bounds on qdot [rad/s] such that ``q_ref = q + qdot * gain_time`` respects the limits.
+
+        Args:
+            q: measured joint angles [rad] (12,).
+            gain_time: δt of (4.12) [s].
+            control_period: time between two calls [s] (for ``"reference_rate"``).
+            previous_reference: last q_ref sent [rad] (12,) or None (then q is the anchor).
+        """
+        lo, hi = self.reference_interval(q, gain_time, control_period, previous_reference)
+        inv = 1.0 / gain_time
+        return Bounds((lo - q) * inv, (hi - q) * inv)
+
+    def constraint(
+        self,
+        q: np.ndarray,
+        gain_time: float,
+        control_period: float,
+        previous_reference: np.ndarray | None = None,
+    ) -> Constraint:
+        """:meth:`bounds` as ``G qdot <= h`` (pink/mink shape)."""
+        return self.bounds(q, gain_time, control_period, previous_reference).as_constraint()

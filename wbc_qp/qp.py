@@ -1,0 +1,444 @@
+"""The whole-body QP and its solvers.
+
+Problem, over the 12 joint velocities x = qdot [rad/s]::
+
+    minimize    1/2 x^T H x + c^T x
+    subject to  G x <= h          (optional: the ZMP constraint)
+                A x  = b          (double support: the second foot held)
+                lower <= x <= upper   (joint limits, feasible by construction)
+
+``solver`` names a solver of `qpsolvers <https://qpsolvers.github.io/qpsolvers/>`_ ("osqp",
+"daqp", "proxqp", "quadprog", ... whatever is installed). Through qpsolvers every call builds the
+solver from scratch; for OSQP that setup dominates (about 0.6 ms per tick here), so by default
+(``native=True``) "osqp" keeps one OSQP workspace per problem shape, updates its matrices and
+vectors each tick and warm-starts from the last primal-dual solution, and "daqp" is called
+directly (warm-started from the last multipliers), skipping the wrapper's conversions. Settings
+are explicit (:class:`OsqpSettings`): OSQP's default ``eps = 1e-3`` lets solutions cross joint
+limits (pink#163).
+
+Every result is checked: the solver's own status *and* the primal residual (constraint violation)
+and dual residual (stationarity) recomputed here; a failure raises
+:class:`~wbc_qp.exceptions.QpSolveError` carrying the problem, so the caller picks a fallback.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import asdict, dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+import osqp
+import qpsolvers
+import scipy.sparse as sp
+
+from .exceptions import QpSolveError, WbcInputError, check_positive
+
+_OSQP_NEW_NAMES = int(osqp.__version__.split(".")[0]) >= 1
+_OSQP_INF = 1e30
+
+
+@dataclass(frozen=True)
+class OsqpSettings:
+    """OSQP settings, always passed explicitly.
+
+    Attributes:
+        eps_abs, eps_rel: termination tolerances, in (0, 1e-6] (pink#163: 1e-3 crosses limits).
+        polish: polish the solution on the detected active set (exact when it succeeds).
+        warm_start: start from the last solution.
+        max_iter: ADMM iteration cap.
+        polish_refine_iter: iterative refinement steps of polishing.
+    """
+
+    eps_abs: float = 1e-6
+    eps_rel: float = 1e-6
+    polish: bool = True
+    warm_start: bool = True
+    max_iter: int = 4000
+    polish_refine_iter: int = 3
+
+    def __post_init__(self) -> None:
+        for name in ("eps_abs", "eps_rel"):
+            v = getattr(self, name)
+            if not (0.0 < v <= 1e-6):
+                raise WbcInputError(f"OsqpSettings.{name} must be in (0, 1e-6], got {v}")
+        if self.max_iter < 1:
+            raise WbcInputError(f"OsqpSettings.max_iter must be >= 1, got {self.max_iter}")
+
+    def as_osqp_kwargs(self) -> dict[str, Any]:
+        """The settings under the names of the installed OSQP version."""
+        d = asdict(self)
+        polish, warm = d.pop("polish"), d.pop("warm_start")
+        if _OSQP_NEW_NAMES:
+            d.update(polishing=polish, warm_starting=warm)
+        else:
+            d.update(polish=polish, warm_start=warm)
+        d["verbose"] = False
+        return d
+
+
+class QpProblem(NamedTuple):
+    """A QP over joint velocities (module docstring); ``None`` for absent constraint blocks."""
+
+    H: np.ndarray
+    c: np.ndarray
+    G: np.ndarray | None
+    h: np.ndarray | None
+    A: np.ndarray | None
+    b: np.ndarray | None
+    lower: np.ndarray | None
+    upper: np.ndarray | None
+
+    def to_qpsolvers(self) -> qpsolvers.Problem:
+        """The same problem as a :class:`qpsolvers.Problem`."""
+        return qpsolvers.Problem(self.H, self.c, self.G, self.h, self.A, self.b, self.lower, self.upper)
+
+    def copy(self) -> QpProblem:
+        """Deep copy (kept by exceptions)."""
+        return QpProblem(*(None if a is None else np.array(a, copy=True) for a in self))
+
+
+class QpResult(NamedTuple):
+    """A checked QP solution.
+
+    Attributes:
+        x: primal solution [rad/s].
+        solver: solver that produced it.
+        status: solver status string.
+        iterations: solver iterations (-1 if not reported).
+        primal_residual: max constraint violation (inf-norm).
+        dual_residual: stationarity residual ``|H x + c + G^T z + A^T y + z_box|_inf``.
+        z, y, z_box: multipliers of G, A and the box (None when absent).
+    """
+
+    x: np.ndarray
+    solver: str
+    status: str
+    iterations: int
+    primal_residual: float
+    dual_residual: float
+    z: np.ndarray | None
+    y: np.ndarray | None
+    z_box: np.ndarray | None
+
+
+def primal_residual(p: QpProblem, x: np.ndarray) -> float:
+    """Max violation of the constraints of ``p`` at ``x`` (0 when feasible)."""
+    r = 0.0
+    if p.lower is not None:
+        r = max(r, float((p.lower - x).max()))
+    if p.upper is not None:
+        r = max(r, float((x - p.upper).max()))
+    if p.G is not None and p.G.shape[0]:
+        r = max(r, float((p.G @ x - p.h).max()))
+    if p.A is not None and p.A.shape[0]:
+        r = max(r, float(np.abs(p.A @ x - p.b).max()))
+    return r
+
+
+def dual_residual(
+    p: QpProblem, x: np.ndarray, z: np.ndarray | None, y: np.ndarray | None, z_box: np.ndarray | None
+) -> float:
+    """Stationarity residual of the Lagrangian at (x, z, y, z_box)."""
+    g = p.H @ x + p.c
+    if p.G is not None and z is not None and p.G.shape[0]:
+        g = g + p.G.T @ z
+    if p.A is not None and y is not None and p.A.shape[0]:
+        g = g + p.A.T @ y
+    if z_box is not None:
+        g = g + z_box
+    return float(np.abs(g).max())
+
+
+def available_solvers() -> list[str]:
+    """QP solvers usable by name (those qpsolvers finds installed)."""
+    return list(qpsolvers.available_solvers)
+
+
+class _OsqpWorkspace:
+    """One persistent OSQP solver for a fixed problem shape (n, m_G, m_A).
+
+    OSQP's matrices: P (upper triangle, dense n x n block) and A = [I; G; A_eq]. One extra
+    *anchor* variable s (cost 1/2 s² - s, constraint s <= 0, hence s = 0 with multiplier 1) keeps
+    one constraint active at every optimum, so that polishing always runs on the active set and
+    OSQP 1.x does not print "Polishing not needed" at each solve (osqp/osqp#785). It does not
+    couple to the joint velocities and is stripped from the results.
+    """
+
+    def __init__(self, n: int, m_g: int, m_a: int, settings: OsqpSettings) -> None:
+        self.n, self.m_g, self.m_a = n, m_g, m_a
+        self.m = n + m_g + m_a  # rows seen by the caller
+        n_o, m_o = n + 1, n + m_g + m_a + 1
+        iu = np.triu_indices(n)
+        order = np.lexsort((iu[0], iu[1]))
+        self._p_rows, self._p_cols = iu[0][order], iu[1][order]
+        p_indices = np.concatenate([self._p_rows, [n]]).astype(np.int64)
+        p_indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1)), [n * (n + 1) // 2 + 1]]).astype(
+            np.int64
+        )
+        self._p_pattern = (p_indices, p_indptr)
+        self._px = np.ones(p_indices.shape[0])
+        rpc = 1 + m_g + m_a
+        a_indices = np.empty(n * rpc + 1, dtype=np.int64)
+        for j in range(n):
+            a_indices[j * rpc] = j
+            a_indices[j * rpc + 1 : (j + 1) * rpc] = np.arange(n, self.m)
+        a_indices[-1] = m_o - 1
+        self._a_pattern = (
+            a_indices,
+            np.concatenate([np.arange(0, n * rpc + 1, rpc), [n * rpc + 1]]).astype(np.int64),
+        )
+        self._ax = np.ones(n * rpc + 1)
+        self._q = np.empty(n_o)
+        self._q[n] = -1.0
+        self._l = np.empty(m_o)
+        self._u = np.empty(m_o)
+        self._l[-1], self._u[-1] = -_OSQP_INF, 0.0
+        self._shape = (n_o, m_o)
+        self.settings = settings
+        self.solver: osqp.OSQP | None = None
+
+    def _fill(self, p: QpProblem) -> None:
+        n, m_g, m_a = self.n, self.m_g, self.m_a
+        self._px[:-1] = p.H[self._p_rows, self._p_cols]
+        ax = self._ax[:-1].reshape(n, 1 + m_g + m_a)
+        if m_g:
+            ax[:, 1 : 1 + m_g] = p.G.T
+        if m_a:
+            ax[:, 1 + m_g :] = p.A.T
+        self._q[:n] = p.c
+        lo, up = self._l, self._u
+        lo[:n] = -_OSQP_INF if p.lower is None else np.maximum(p.lower, -_OSQP_INF)
+        up[:n] = _OSQP_INF if p.upper is None else np.minimum(p.upper, _OSQP_INF)
+        if m_g:
+            lo[n : n + m_g] = -_OSQP_INF
+            up[n : n + m_g] = np.minimum(p.h, _OSQP_INF)
+        if m_a:
+            lo[n + m_g : n + m_g + m_a] = p.b
+            up[n + m_g : n + m_g + m_a] = p.b
+
+    def solve(self, p: QpProblem) -> tuple[np.ndarray, np.ndarray, str, int, int]:
+        """Returns (x, y, status, status_val, iterations) without the anchor."""
+        self._fill(p)
+        n_o, m_o = self._shape
+        if self.solver is None:
+            pm = sp.csc_matrix((self._px.copy(), *self._p_pattern), shape=(n_o, n_o))
+            am = sp.csc_matrix((self._ax.copy(), *self._a_pattern), shape=(m_o, n_o))
+            self.solver = osqp.OSQP()
+            self.solver.setup(
+                P=pm,
+                q=self._q.copy(),
+                A=am,
+                l=self._l.copy(),
+                u=self._u.copy(),
+                **self.settings.as_osqp_kwargs(),
+            )
+        else:
+            self.solver.update(Px=self._px, Ax=self._ax, q=self._q, l=self._l, u=self._u)
+        res = self.solver.solve(raise_error=False) if _OSQP_NEW_NAMES else self.solver.solve()
+        info = res.info
+        return res.x[: self.n], res.y[: self.m], str(info.status), int(info.status_val), int(info.iter)
+
+
+class QpSolver:
+    """Solve :class:`QpProblem` s with a solver chosen by name, checking every solution.
+
+    Args:
+        solver: qpsolvers name; "osqp" by default.
+        osqp_settings: explicit OSQP settings (also used for "osqp" through qpsolvers).
+        native: use the solver's own API where that is much cheaper than qpsolvers: "osqp" keeps
+            and updates one workspace per problem shape (warm-started), "daqp" is called directly.
+            Other solvers, and every solver with ``native=False``, go through qpsolvers.
+        primal_tol: accepted constraint violation [units of the constraint, rad/s for bounds].
+        dual_tol: accepted stationarity residual, relative to ``1 + |c|_inf``.
+    """
+
+    NATIVE = ("osqp", "daqp")
+
+    def __init__(
+        self,
+        solver: str = "osqp",
+        osqp_settings: OsqpSettings | None = None,
+        native: bool = True,
+        primal_tol: float = 1e-5,
+        dual_tol: float = 1e-5,
+    ) -> None:
+        if solver not in available_solvers():
+            raise WbcInputError(
+                f"solver must be one of the installed QP solvers {available_solvers()}, got {solver!r}"
+            )
+        self.solver = solver
+        self.osqp_settings = osqp_settings or OsqpSettings()
+        self.native = bool(native) and solver in self.NATIVE
+        self.primal_tol = check_positive("primal_tol", primal_tol)
+        self.dual_tol = check_positive("dual_tol", dual_tol)
+        self._workspaces: dict[tuple[int, int, int], _OsqpWorkspace] = {}
+        self._last_x: np.ndarray | None = None
+        self._last_dual: np.ndarray | None = None
+        self._daqp_buffers: dict[tuple[int, int, int], tuple] = {}
+        self.n_solves = 0
+        self.n_failures = 0
+
+    @property
+    def name(self) -> str:
+        """Solver label: ``"osqp"``, ``"daqp"`` (native) or ``"<name>/qpsolvers"``."""
+        return self.solver if self.native else f"{self.solver}/qpsolvers"
+
+    def reset(self) -> None:
+        """Forget warm-start data and workspaces."""
+        self._workspaces.clear()
+        self._last_x = None
+        self._last_dual = None
+
+    def _solver_kwargs(self) -> dict[str, Any]:
+        if self.solver == "osqp":
+            return self.osqp_settings.as_osqp_kwargs()
+        if self.solver == "proxqp":
+            return {"eps_abs": 1e-9, "eps_rel": 0.0}
+        return {}
+
+    # ------------------------------------------------------------------ backends
+    def _solve_osqp_native(self, p: QpProblem, n: int, m_g: int, m_a: int) -> tuple:
+        key = (n, m_g, m_a)
+        ws = self._workspaces.get(key)
+        if ws is None:
+            ws = self._workspaces[key] = _OsqpWorkspace(n, m_g, m_a, self.osqp_settings)
+        x, y_all, status, status_val, iters = ws.solve(p)
+        found = status_val == 1
+        z_box = y_all[:n]
+        z = y_all[n : n + m_g] if m_g else None
+        y = y_all[n + m_g :] if m_a else None
+        return x, found, status, iters, z, y, z_box
+
+    def _solve_daqp_native(self, p: QpProblem, n: int, m_g: int, m_a: int) -> tuple:
+        import daqp
+
+        m = m_g + m_a
+        key = (n, m_g, m_a)
+        buf = self._daqp_buffers.get(key)
+        if buf is None:
+            sense = np.zeros(n + m, dtype=np.intc)
+            sense[n + m_g :] = 5  # equality rows
+            lower = np.empty(n + m)
+            lower[n : n + m_g] = -_OSQP_INF
+            buf = self._daqp_buffers[key] = (np.empty((m, n)), np.empty(n + m), lower, sense)
+        a_tot, upper, lower, sense = buf
+        upper[:n] = _OSQP_INF if p.upper is None else p.upper
+        lower[:n] = -_OSQP_INF if p.lower is None else p.lower
+        if m_g:
+            a_tot[:m_g] = p.G
+            np.minimum(p.h, _OSQP_INF, out=upper[n : n + m_g])
+        if m_a:
+            a_tot[m_g:] = p.A
+            upper[n + m_g :] = p.b
+            lower[n + m_g :] = p.b
+        dual = (
+            self._last_dual
+            if self._last_dual is not None and self._last_dual.shape == (n + m,)
+            else None
+        )
+        x, _, exitflag, info = daqp.solve(p.H, p.c, a_tot, upper, lower, sense, dual_start=dual)
+        found = exitflag > 0
+        lam = info["lam"]
+        self._last_dual = lam if found else None
+        z = lam[n : n + m_g] if m_g else None
+        y = lam[n + m_g :] if m_a else None
+        return x, found, f"exitflag {exitflag}", int(info["iterations"]), z, y, lam[:n]
+
+    def _solve_qpsolvers(self, p: QpProblem, n: int, m_g: int, m_a: int) -> tuple:
+        init = self._last_x if self._last_x is not None and self._last_x.shape == (n,) else None
+        sent = p
+        keep = None
+        if m_g and not np.isfinite(p.h).all():
+            keep = np.isfinite(p.h)  # inactive padding rows (h = +inf)
+            sent = p._replace(G=p.G[keep], h=p.h[keep])
+        anchor = self.solver == "osqp"
+        if anchor:  # see _OsqpWorkspace: keeps polishing from printing (osqp/osqp#785)
+            sent = _with_anchor(sent)
+            init = None if init is None else np.append(init, 0.0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sol = qpsolvers.solve_problem(
+                sent.to_qpsolvers(), solver=self.solver, initvals=init, **self._solver_kwargs()
+            )
+        x, z, y, z_box = sol.x, sol.z, sol.y, sol.z_box
+        found = bool(sol.found) and x is not None and bool(np.isfinite(x).all())
+        if found and anchor:
+            x, z, z_box = x[:n], (z[:-1] if z is not None and z.shape[0] > 1 else None), z_box[:n]
+            if z is None and m_g:
+                z = np.zeros(int(keep.sum()) if keep is not None else m_g)
+        if found and keep is not None and z is not None:
+            z_full = np.zeros(m_g)
+            z_full[keep] = z
+            z = z_full
+        iters = -1
+        info = sol.extras.get("info") if isinstance(sol.extras, dict) else None
+        if info is not None and hasattr(info, "iter"):
+            iters = int(info.iter)
+        return x, found, "found" if found else "not found", iters, z, y, z_box
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        """Solve and check; raise :class:`QpSolveError` on any failure."""
+        self.n_solves += 1
+        n = problem.c.shape[0]
+        m_g = 0 if problem.G is None else problem.G.shape[0]
+        m_a = 0 if problem.A is None else problem.A.shape[0]
+        if self.native and self.solver == "osqp":
+            backend = self._solve_osqp_native
+        elif self.native:
+            backend = self._solve_daqp_native
+        else:
+            backend = self._solve_qpsolvers
+        x, found, status, iters, z, y, z_box = backend(problem, n, m_g, m_a)
+        found = found and x is not None
+        if not found:
+            self._fail(problem, status, {"iterations": iters})
+        pr = primal_residual(problem, x)
+        dr = dual_residual(problem, x, z, y, z_box)
+        dual_scale = 1.0 + float(np.abs(problem.c).max())
+        if not (pr <= self.primal_tol and dr <= self.dual_tol * dual_scale):  # also catches NaN
+            self._fail(
+                problem,
+                f"{status}, residual check failed",
+                {
+                    "iterations": iters,
+                    "primal_residual": pr,
+                    "dual_residual": dr,
+                    "dual_scale": dual_scale,
+                },
+            )
+        x = np.array(x, copy=True)
+        self._last_x = x
+        return QpResult(x, self.name, status, iters, pr, dr, z, y, z_box)
+
+    def _fail(self, problem: QpProblem, status: str, details: dict[str, Any]) -> None:
+        self.n_failures += 1
+        details = dict(details)
+        details.update(
+            solver=self.name,
+            settings=asdict(self.osqp_settings) if self.solver == "osqp" else self._solver_kwargs(),
+            primal_tol=self.primal_tol,
+            dual_tol=self.dual_tol,
+        )
+        # A failed workspace may hold a bad warm start: rebuild it next time.
+        self._workspaces.clear()
+        self._last_dual = None
+        raise QpSolveError(
+            f"QP solver {self.name!r} failed: {status}", problem.copy(), self.name, status, details
+        )
+
+
+def _with_anchor(p: QpProblem) -> QpProblem:
+    """``p`` with the anchor variable of :class:`_OsqpWorkspace` appended (last G row: s <= 0)."""
+    n = p.c.shape[0]
+    h_mat = np.zeros((n + 1, n + 1))
+    h_mat[:n, :n] = p.H
+    h_mat[n, n] = 1.0
+    row = np.zeros((1, n + 1))
+    row[0, n] = 1.0
+    g = row if p.G is None else np.vstack([np.hstack([p.G, np.zeros((p.G.shape[0], 1))]), row])
+    h = np.zeros(1) if p.h is None else np.append(p.h, 0.0)
+    a = None if p.A is None else np.hstack([p.A, np.zeros((p.A.shape[0], 1))])
+    lo = None if p.lower is None else np.append(p.lower, -np.inf)
+    up = None if p.upper is None else np.append(p.upper, np.inf)
+    return QpProblem(h_mat, np.append(p.c, -1.0), g, h, a, p.b, lo, up)

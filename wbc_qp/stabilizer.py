@@ -1,0 +1,211 @@
+"""CoM/ZMP stabilizer (4.10, 4.11), ZMP low-pass (4.17) and stance-ankle compensator (4.14).
+
+**Stabilizer, corrected sign.** With the errors of (4.11), e = ref - actual, the printed (4.10)
+``ẋ_c = ẋ_ref - k_x e_xc + k_zx e_zx`` is unstable on the LIPM. The stable form (Choi et al. 2007,
+the thesis' reference [19]) is::
+
+    ẋ_c = ẋ_c,ref + k_x e_xc - k_zx e_zx,      k_x > k_zx > 0
+
+(same in y). If the commanded CoM velocity is realised and the robot is an LIPM (ẍ = ω²(x - p)),
+the CoM error obeys ``(k_z/ω²) ë + ė + (k_c - k_z) e = 0`` (printed sign: ``... - ė ...``), whose
+roots :func:`lipm_error_poles` returns: -1.67 ± 21.9j in x for table 4.6 and ω² = g/0.59 m,
+against +1.67 ± 21.9j as printed.
+
+**ZMP low-pass.** (4.17) is the 2nd-order Butterworth ``scipy.signal.butter(2, 0.1)`` (5 Hz at
+100 Hz, printed with s for z). :class:`ZmpLowPass` designs it at the control rate for a given cutoff
+and keeps the filter state between ticks (direct form II transposed, scipy's ``lfilter`` recursion).
+
+**Stance-ankle compensator (4.14).** Adds to the stance ankle pitch/roll references the angles that
+turn the stance sole back to horizontal (its normal along world z) with the shank where it is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import scipy.signal
+
+from .configuration import Configuration
+from .exceptions import WbcInputError, check_finite_vector, check_positive
+
+
+@dataclass(frozen=True)
+class StabilizerGains:
+    """Stabilizer gains [1/s], table 4.6; stability needs k_x > k_zx > 0 and k_y > k_zy > 0."""
+
+    k_x: float = 150.0
+    k_y: float = 100.0
+    k_zx: float = 5.0
+    k_zy: float = 10.0
+
+    def __post_init__(self) -> None:
+        for c, z in (("k_x", "k_zx"), ("k_y", "k_zy")):
+            kc, kz = getattr(self, c), getattr(self, z)
+            if not (np.isfinite(kc) and np.isfinite(kz) and kc > kz > 0.0):
+                raise WbcInputError(
+                    f"stabilizer gains need {c} > {z} > 0 (finite) [1/s], got {c}={kc}, {z}={kz}"
+                )
+
+
+def lipm_error_poles(k_com: float, k_zmp: float, omega: float, as_printed: bool = False) -> np.ndarray:
+    """Roots of the LIPM closed-loop CoM-error polynomial [1/s] (module docstring).
+
+    Corrected: ``(k_z/ω²) s² + s + (k_c - k_z)``; printed (4.10): ``(k_z/ω²) s² - s + (k_c - k_z)``.
+    """
+    check_positive("omega", omega)
+    return np.roots([k_zmp / omega**2, -1.0 if as_printed else 1.0, k_com - k_zmp])
+
+
+class Stabilizer:
+    """The CoM/ZMP stabilizer (4.10) with the corrected sign; output: CoM velocity command (x, y).
+
+    Args:
+        gains: table 4.6 by default.
+        as_printed: use the printed (unstable) sign, for comparison only.
+    """
+
+    def __init__(self, gains: StabilizerGains | None = None, as_printed: bool = False) -> None:
+        self.gains = gains or StabilizerGains()
+        g = self.gains
+        self._kc = np.array([g.k_x, g.k_y])
+        self._kz = np.array([g.k_zx, g.k_zy])
+        self._sign = -1.0 if as_printed else 1.0
+
+    def command(
+        self,
+        com_ref: np.ndarray,
+        com_velocity_ref: np.ndarray,
+        zmp_ref: np.ndarray,
+        com: np.ndarray,
+        zmp: np.ndarray,
+    ) -> np.ndarray:
+        """``(ẋ_c, ẏ_c)`` [m/s] from references and measurements (x, y) [m], [m/s].
+
+        Args:
+            com_ref: replanned CoM position x_c,ref, y_c,ref [m].
+            com_velocity_ref: replanned CoM velocity [m/s].
+            zmp_ref: replanned ZMP [m].
+            com: measured CoM [m].
+            zmp: measured (filtered) ZMP [m].
+        """
+        e_c = com_ref - com
+        e_z = zmp_ref - zmp
+        out = com_velocity_ref + self._sign * (self._kc * e_c - self._kz * e_z)
+        if not np.all(np.isfinite(out)):
+            raise WbcInputError(
+                "stabilizer inputs must be finite (com_ref, com_velocity_ref, zmp_ref, com, zmp)"
+            )
+        return out
+
+    def error_poles(self, omega: float) -> dict[str, np.ndarray]:
+        """LIPM closed-loop error poles per axis [1/s]."""
+        printed = self._sign < 0.0
+        g = self.gains
+        return {
+            "x": lipm_error_poles(g.k_x, g.k_zx, omega, printed),
+            "y": lipm_error_poles(g.k_y, g.k_zy, omega, printed),
+        }
+
+
+class ZmpLowPass:
+    """Butterworth low-pass of the measured ZMP (4.17), with state, at the control rate.
+
+    Args:
+        cutoff_hz: cutoff frequency [Hz], in (0, rate_hz/2).
+        rate_hz: sampling (control) rate [Hz].
+        order: filter order (2 in the thesis).
+        channels: number of filtered signals (2: ZMP x, y).
+    """
+
+    def __init__(
+        self, cutoff_hz: float = 5.0, rate_hz: float = 1000.0, order: int = 2, channels: int = 2
+    ) -> None:
+        rate = check_positive("rate_hz", rate_hz)
+        fc = check_positive("cutoff_hz", cutoff_hz)
+        if fc >= 0.5 * rate:
+            raise WbcInputError(f"cutoff_hz must be in (0, rate_hz/2) = (0, {0.5 * rate}) Hz, got {fc}")
+        if int(order) != order or order < 1:
+            raise WbcInputError(f"order must be an integer >= 1, got {order}")
+        if int(channels) != channels or channels < 1:
+            raise WbcInputError(f"channels must be an integer >= 1, got {channels}")
+        self.cutoff_hz, self.rate_hz, self.order, self.channels = fc, rate, int(order), int(channels)
+        b, a = scipy.signal.butter(self.order, fc, btype="low", fs=rate)
+        self.b: np.ndarray = b / a[0]
+        self.a: np.ndarray = a / a[0]
+        self._zi_unit = scipy.signal.lfilter_zi(self.b, self.a)
+        self._z: np.ndarray | None = None
+
+    def reset(self, value: np.ndarray) -> None:
+        """Set the state to steady state at ``value`` (channels,): the output starts there."""
+        v = check_finite_vector("value", value, self.channels)
+        self._z = np.outer(self._zi_unit, v)
+
+    def update(self, x: np.ndarray) -> np.ndarray:
+        """Filter one sample (channels,) and return the output (channels,).
+
+        The first sample after construction initialises the state at steady state on itself.
+        """
+        x = check_finite_vector("x", x, self.channels)
+        if self._z is None:
+            self.reset(x)
+        z, b, a = self._z, self.b, self.a
+        assert z is not None
+        y = b[0] * x + z[0]
+        n = self.order
+        for i in range(n - 1):
+            z[i] = b[i + 1] * x - a[i + 1] * y + z[i + 1]
+        z[n - 1] = b[n] * x - a[n] * y
+        return y
+
+
+class StanceAnkleCompensator:
+    """(4.14): ankle pitch/roll corrections that bring the stance sole back to horizontal.
+
+    For each leg the last two joints above the sole must be a pitch (y) then a roll (x) joint and
+    the sole normal must be the roll joint's z axis (true for the bundled model). With the shank
+    fixed, angles (a, b) with ``R_y(a) R_x(b) e_z = w``, ``w`` the world vertical seen from the ankle
+    pitch joint's parent frame, make the sole normal vertical: ``a = atan2(w_x, w_z)``,
+    ``b = -asin(w_y)``. The compensation is ``gain * (a - q_5, b - q_6)``.
+    """
+
+    def __init__(self, config: Configuration, gain: float = 1.0) -> None:
+        g = check_positive("gain", gain)
+        if g > 1.0:
+            raise WbcInputError(f"gain must be in (0, 1], got {gain}")
+        self.config, self.gain = config, g
+        m = config.model
+        self._joints: dict[str, tuple[int, int]] = {}
+        data = m.createData()
+        pin.framesForwardKinematics(m, data, pin.neutral(m))
+        for side, fid in config.sole_frame.items():
+            chain = [j for j in m.supports[m.frames[fid].parentJoint] if j > 1]
+            j5, j6 = chain[-2], chain[-1]
+            if m.joints[j5].shortname() != "JointModelRY" or m.joints[j6].shortname() != "JointModelRX":
+                raise WbcInputError(
+                    f"{side} leg must end with a pitch (RY) then a roll (RX) joint for (4.14)"
+                )
+            normal = (data.oMi[j6].rotation.T @ data.oMf[fid].rotation)[:, 2]
+            if np.abs(normal - np.array([0.0, 0.0, 1.0])).max() > 1e-9:
+                raise WbcInputError(
+                    f"{side} sole normal must be the ankle roll joint's z axis for (4.14)"
+                )
+            self._joints[side] = (j5, j6)
+
+    def compensation(self, side: str) -> np.ndarray:
+        """Increment (12,) [rad] to add to q_ref: nonzero at the ``side`` ankle pitch and roll."""
+        cfg = self.config
+        if side not in self._joints:
+            raise WbcInputError(f"side must be 'left' or 'right', got {side!r}")
+        j5, j6 = self._joints[side]
+        m, d = cfg.model, cfg.data
+        parent = d.oMi[m.parents[j5]].rotation @ m.jointPlacements[j5].rotation
+        w = parent[2, :]  # world z seen from the parent frame: parent^T e_z
+        a = np.arctan2(w[0], w[2])
+        b = -np.arcsin(np.clip(w[1], -1.0, 1.0))
+        out = np.zeros(cfg.nj)
+        i5, i6 = m.idx_vs[j5] - 6, m.idx_vs[j6] - 6
+        out[i5] = self.gain * (a - cfg.q[m.idx_qs[j5]])
+        out[i6] = self.gain * (b - cfg.q[m.idx_qs[j6]])
+        return out
