@@ -18,6 +18,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -49,8 +50,13 @@ def run_viewer(
     step: Callable[[], None],
     seconds: float,
     realtime: bool = True,
+    fps: float = 60.0,
 ) -> None:
-    """Run ``step()`` (one physics step) for ``seconds`` [s] of simulated time in a passive viewer."""
+    """Run ``step()`` (one physics step) for ``seconds`` [s] of simulated time in a passive viewer.
+
+    The viewer is synchronised ``fps`` times per simulated second and, with ``realtime``, the
+    loop waits for the wall clock.  Closing the window ends the run early.
+    """
     if not display_available():
         raise RenderUnavailableError(
             "--viewer needs a display: neither DISPLAY nor WAYLAND_DISPLAY is set "
@@ -58,19 +64,30 @@ def run_viewer(
         )
     import mujoco.viewer
 
+    before = set(threading.enumerate())
     try:
         handle = mujoco.viewer.launch_passive(model, data)
     except Exception as exc:  # the GLFW window could not be created
         raise RenderUnavailableError(f"mujoco.viewer could not open a window: {exc}") from exc
-    with handle as viewer:
+    ui_threads = [t for t in threading.enumerate() if t not in before]
+    try:
         start_wall, start_sim = time.perf_counter(), data.time
-        while viewer.is_running() and data.time - start_sim < seconds:
+        next_sync = start_sim
+        while handle.is_running() and data.time - start_sim < seconds:
             step()
-            viewer.sync()
-            if realtime:
-                lag = (data.time - start_sim) - (time.perf_counter() - start_wall)
-                if lag > 0.0:
-                    time.sleep(lag)
+            if data.time >= next_sync:
+                handle.sync()
+                next_sync += 1.0 / fps
+                if realtime:
+                    lag = (data.time - start_sim) - (time.perf_counter() - start_wall)
+                    if lag > 0.0:
+                        time.sleep(lag)
+    finally:
+        handle.close()
+        # The viewer's UI thread must finish before the interpreter's exit handlers terminate
+        # GLFW, or the two race (a crash at exit).
+        for t in ui_threads:
+            t.join(timeout=10.0)
 
 
 def _backend_order() -> list[str]:
