@@ -18,11 +18,12 @@ with x_s(0) ≠ x_s*(0) the CoM is x_c* + ½ e^{-ω t} (x_s(0) - x_s*(0)) (2.23)
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
 
-from .errors import check_finite, check_range, check_times
+from .errors import check_finite, check_range, check_times, scalar_time
 from .zmp import PiecewiseZmp
 
 __all__ = ["BoundedCom", "particular_matrices"]
@@ -50,7 +51,7 @@ class BoundedCom:
     * ``knots`` (m + 1,) absolute start times, ``durations`` (m + 1,) [s] (inf for the hold).
     """
 
-    __slots__ = ("_neg_dur", "durations", "gains", "knots", "omega", "poly")
+    __slots__ = ("_knot_list", "_last", "_table", "dim", "durations", "gains", "knots", "omega", "poly")
 
     def __init__(
         self, knots: np.ndarray, durations: np.ndarray, poly: np.ndarray, gains: np.ndarray, omega: float
@@ -60,7 +61,15 @@ class BoundedCom:
         self.poly = poly
         self.gains = gains
         self.omega = omega
-        self._neg_dur = -durations
+        m1, _, _, dim = poly.shape
+        self.dim = dim
+        self._last = m1 - 1
+        self._knot_list = knots.tolist()
+        # Evaluation table, one column per piece (contiguous rows after the gather): for each
+        # power k the 3 * dim coefficients of (p, P_u, P_s), then (K_u, K_s), then -D.
+        self._table = np.concatenate(
+            [poly.reshape(m1, 12 * dim).T, gains.reshape(m1, 2 * dim).T, -durations[None, :]], axis=0
+        )
 
     @classmethod
     def from_zmp(
@@ -131,35 +140,44 @@ class BoundedCom:
         return float(self.knots[0])
 
     def _components(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        tt = check_times(t, self.knots[0])
-        idx = np.searchsorted(self.knots, tt, side="right") - 1
-        np.clip(idx, 0, self.knots.shape[0] - 1, out=idx)
-        s = tt - self.knots[idx]
-        c = self.poly[idx]  # (N, 4, 3, dim)
-        sc = s[:, None, None]
-        val = ((c[:, 3] * sc + c[:, 2]) * sc + c[:, 1]) * sc + c[:, 0]  # (N, 3, dim)
-        g = self.gains[idx]  # (N, 2, dim)
+        """(x_zmp, x_u, x_s), each (dim, N)."""
+        ts = scalar_time(t, self.knots[0])
+        if ts is not None:
+            k = min(max(bisect.bisect_right(self._knot_list, ts) - 1, 0), self._last)
+            s: np.ndarray | float = ts - self._knot_list[k]
+            tab = self._table[:, k : k + 1]
+        else:
+            tt = check_times(t, self.knots[0])
+            idx = np.searchsorted(self.knots, tt, side="right") - 1
+            np.clip(idx, 0, self._last, out=idx)
+            s = tt - self.knots[idx]
+            tab = np.take(self._table, idx, axis=1)
+        d = self.dim
+        c = 3 * d
+        val = ((tab[3 * c : 4 * c] * s + tab[2 * c : 3 * c]) * s + tab[c : 2 * c]) * s + tab[:c]
         w = self.omega
-        eu = np.exp(w * (s + self._neg_dur[idx]))[:, None]
-        es = np.exp(-w * s)[:, None]
-        xu = val[:, 1] + g[:, 0] * eu
-        xs = val[:, 2] + g[:, 1] * es
-        return val[:, 0], xu, xs
+        eu = np.exp(w * (s + tab[-1]))
+        es = np.exp(-w * s)  # scalar s: a numpy float, broadcast like the array case
+        xu = val[d : 2 * d] + tab[4 * c : 4 * c + d] * eu
+        xs = val[2 * d :] + tab[4 * c + d : 4 * c + 2 * d] * es
+        return val[:d], xu, xs
 
     def unstable(self, t: object) -> np.ndarray:
         """x_u*(t) [m], shape (N, dim) (2.17)."""
-        return self._components(t)[1]
+        return self._components(t)[1].T
 
     def stable(self, t: object) -> np.ndarray:
         """x_s(t) [m], shape (N, dim) (2.21)."""
-        return self._components(t)[2]
+        return self._components(t)[2].T
 
     def evaluate(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(x_c [m], ẋ_c [m/s], ẍ_c [m/s²]) at absolute times t, each (N, dim) (2.22, 2.9)."""
+        """(x_c [m], ẋ_c [m/s], ẍ_c [m/s²]) at absolute times t, each (N, dim) (2.22, 2.9).
+
+        The arrays are transposed views of (dim, N) buffers (not C-contiguous)."""
         zmp, xu, xs = self._components(t)
         pos = 0.5 * (xu + xs)
         w = self.omega
-        return pos, (0.5 * w) * (xu - xs), (w * w) * (pos - zmp)
+        return pos.T, ((0.5 * w) * (xu - xs)).T, ((w * w) * (pos - zmp)).T
 
     def __call__(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return self.evaluate(t)

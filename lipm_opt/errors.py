@@ -24,6 +24,7 @@ __all__ = [
     "check_side",
     "check_times",
     "check_vector",
+    "scalar_time",
 ]
 
 
@@ -174,3 +175,16 @@ def check_times(t: object, start: float, name: str = "t") -> np.ndarray:
     if arr.size and (not np.all(np.isfinite(arr)) or arr.min() < start - 1e-9):
         raise InvalidParameterError(name, f"finite times >= {start:.9g} s (the trajectory start)", t)
     return arr
+
+
+def scalar_time(t: object, start: float, name: str = "t") -> float | None:
+    """``t`` as a float if it is a scalar time (checked finite and >= start), else None."""
+    if isinstance(t, float | int) and not isinstance(t, bool):
+        v = float(t)
+    elif isinstance(t, np.floating | np.integer) or (isinstance(t, np.ndarray) and t.ndim == 0):
+        v = float(t)
+    else:
+        return None
+    if not math.isfinite(v) or v < start - 1e-9:
+        raise InvalidParameterError(name, f"finite times >= {start:.9g} s (the trajectory start)", t)
+    return v

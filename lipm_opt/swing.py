@@ -15,16 +15,21 @@ import math
 
 import numpy as np
 
-from .errors import check_finite, check_range, check_times, check_vector
+from .errors import check_finite, check_range, check_times, check_vector, scalar_time
 from .splines import quintic_matrix
 
 __all__ = ["SwingTrajectory", "quintic_swing"]
 
 
 class SwingTrajectory:
-    """Swing foot position (x, y, z) and yaw over absolute time; hold the landing after touchdown."""
+    """Swing foot position (x, y, z) and yaw over absolute time; hold the landing after touchdown.
 
-    __slots__ = ("_c_xyyaw", "_c_z", "duration", "landing", "landing_yaw", "start", "t0")
+    Internally a table of two columns (first and second half of the swing, each in its own local
+    time) holding, for each power k = 0..5, the coefficients of 12 channels: (x, y, z, yaw) for
+    the position, velocity and acceleration.
+    """
+
+    __slots__ = ("_half", "_table", "duration", "landing", "landing_yaw", "start", "t0")
 
     def __init__(
         self,
@@ -32,8 +37,7 @@ class SwingTrajectory:
         duration: float,
         start: np.ndarray,
         landing: np.ndarray,
-        c_xyyaw: np.ndarray,
-        c_z: np.ndarray,
+        table: np.ndarray,
         landing_yaw: float,
     ) -> None:
         self.t0 = t0
@@ -41,47 +45,43 @@ class SwingTrajectory:
         self.start = start
         self.landing = landing
         self.landing_yaw = landing_yaw
-        self._c_xyyaw = c_xyyaw  # (3 derivatives, 6 coeffs, 3 channels x, y, yaw)
-        self._c_z = c_z  # (2 pieces, 3 derivatives, 6 coeffs)
+        self._table = table  # (72, 2)
+        self._half = 0.5 * duration
 
     @property
     def touchdown(self) -> float:
         """Absolute touchdown time t_0 + T_sw [s]."""
         return self.t0 + self.duration
 
-    def _local(self, t: object) -> np.ndarray:
-        tt = check_times(t, self.t0)
-        return np.clip(tt - self.t0, 0.0, self.duration)
-
-    @staticmethod
-    def _horner(c: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Σ_k c[k] s^k for c (6, channels) and s (N,): (N, channels)."""
-        sc = s[:, None]
-        out = np.broadcast_to(c[5], (s.shape[0], c.shape[1]))
-        for k in range(4, -1, -1):
-            out = out * sc + c[k]
-        return out
+    def _channels(self, t: object) -> np.ndarray:
+        """(12, N) values of (x, y, z, yaw) x (position, velocity, acceleration)."""
+        half = self._half
+        ts = scalar_time(t, self.t0)
+        if ts is not None:
+            s = min(max(ts - self.t0, 0.0), self.duration)
+            piece = 1 if s > half else 0
+            sl = s - half * piece
+            tab = self._table[:, piece : piece + 1]
+        else:
+            tt = check_times(t, self.t0)
+            s_arr = np.clip(tt - self.t0, 0.0, self.duration)
+            idx = (s_arr > half).astype(np.intp)
+            sl = s_arr - half * idx
+            tab = np.take(self._table, idx, axis=1)
+        val = tab[60:72] * sl + tab[48:60]
+        for k in (3, 2, 1, 0):
+            val = val * sl + tab[12 * k : 12 * k + 12]
+        return val
 
     def evaluate(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position [m], velocity [m/s], acceleration [m/s²]) at absolute times t, each (N, 3)."""
-        s = self._local(t)
-        half = 0.5 * self.duration
-        second = s > half
-        sz = np.where(second, s - half, s)
-        out = []
-        for der in range(3):
-            xy = self._horner(self._c_xyyaw[der], s)  # (N, 3)
-            cz = self._c_z[second.astype(np.intp), der]  # (N, 6)
-            z = cz[:, 5]
-            for k in range(4, -1, -1):
-                z = z * sz + cz[:, k]
-            out.append(np.column_stack([xy[:, 0], xy[:, 1], z]))
-        return out[0], out[1], out[2]
+        val = self._channels(t)
+        return val[0:3].T, val[4:7].T, val[8:11].T
 
     def yaw(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(yaw [rad], yaw rate [rad/s], yaw acceleration [rad/s²]) at absolute times t, each (N,)."""
-        s = self._local(t)
-        return tuple(self._horner(self._c_xyyaw[der], s)[:, 2] for der in range(3))  # type: ignore[return-value]
+        val = self._channels(t)
+        return val[3], val[7], val[11]
 
     def __call__(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return self.evaluate(t)
@@ -146,15 +146,25 @@ def quintic_swing(
 
 
 @functools.lru_cache(maxsize=256)
-def _swing_maps(duration: float) -> tuple[np.ndarray, np.ndarray]:
-    """(3, 6, 6) maps from boundary values to the coefficients of (x, ẋ, ẍ), full and half swing."""
+def _swing_maps(duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Maps from boundary values to coefficients, cached per swing duration [s].
+
+    Returns (full, half, shift): ``full`` (3, 6, 6) gives the coefficients of (x, ẋ, ẍ) of the
+    quintic over the whole swing, ``half`` the same over half of it, and ``shift`` (6, 6) re-expands
+    a polynomial around s = D/2 (Taylor shift) for the second half.
+    """
     deriv = np.zeros((6, 6))  # coefficients of the derivative: c'_k = (k + 1) c_{k+1}
     for k in range(5):
         deriv[k, k + 1] = k + 1.0
     chain = [np.eye(6), deriv, deriv @ deriv]
     full = np.stack([d @ quintic_matrix(duration) for d in chain])
     half = np.stack([d @ quintic_matrix(0.5 * duration) for d in chain])
-    return full, half
+    a = 0.5 * duration
+    shift = np.zeros((6, 6))
+    for k in range(6):
+        for j in range(k, 6):
+            shift[k, j] = math.comb(j, k) * a ** (j - k)
+    return full, half, shift
 
 
 def _make_swing(
@@ -170,7 +180,7 @@ def _make_swing(
     yaw1: float,
 ) -> SwingTrajectory:
     """Build the trajectory from validated values (no checks: internal fast path)."""
-    full, half = _swing_maps(dur)
+    full, half, shift = _swing_maps(dur)
     bc = np.array(
         [
             [p0[0], p0[1], yaw0],
@@ -182,7 +192,11 @@ def _make_swing(
         ]
     )
     bz = np.array([[p0[2], apex], [v0[2], 0.0], [a0[2], 0.0], [apex, z1], [0.0, 0.0], [0.0, 0.0]])
-    c_xyyaw = full @ bc  # (3 derivatives, 6, 3)
-    c_z = np.transpose(half @ bz, (2, 0, 1))  # (2 pieces, 3 derivatives, 6)
+    c_xyyaw = full @ bc  # (3 derivatives, 6 powers, 3 channels x, y, yaw)
+    c_z = half @ bz  # (3 derivatives, 6 powers, 2 pieces)
+    table = np.empty((6, 3, 4, 2))  # power, derivative, channel (x, y, z, yaw), piece
+    table[:, :, [0, 1, 3], 0] = c_xyyaw.transpose(1, 0, 2)
+    table[:, :, [0, 1, 3], 1] = (shift @ c_xyyaw).transpose(1, 0, 2)
+    table[:, :, 2, :] = c_z.transpose(1, 0, 2)
     landing3 = np.array([land_xy[0], land_xy[1], z1])
-    return SwingTrajectory(t0, dur, p0, landing3, c_xyyaw, c_z, yaw1)
+    return SwingTrajectory(t0, dur, p0, landing3, table.reshape(72, 2), yaw1)

@@ -13,13 +13,14 @@ final value (the last term of 2.28).
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Sequence
 from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
 
-from .errors import InvalidParameterError, check_times
+from .errors import InvalidParameterError, check_times, scalar_time
 from .splines import cubic_coefficients, linear_coefficients
 
 __all__ = ["PiecewiseZmp", "SymbolicPieces", "case1_pieces", "case2_pieces"]
@@ -115,7 +116,7 @@ class PiecewiseZmp:
     Evaluating before t_0 raises :class:`InvalidParameterError`.
     """
 
-    __slots__ = ("_coeffs_ext", "_deriv", "dim", "knots")
+    __slots__ = ("_coeffs_ext", "_deriv", "_knot_list", "_last", "_tables", "dim", "knots")
 
     def __init__(self, knots: np.ndarray, coeffs: np.ndarray, final: np.ndarray) -> None:
         knots = np.asarray(knots, dtype=float)
@@ -139,6 +140,9 @@ class PiecewiseZmp:
         self._coeffs_ext = coeffs_ext
         self.dim = coeffs_ext.shape[2]
         self._deriv: dict[int, np.ndarray] = {0: coeffs_ext}
+        self._tables: dict[int, np.ndarray] = {}
+        self._knot_list = knots.tolist()
+        self._last = len(self._knot_list) - 1
 
     @classmethod
     def _from_arrays(cls, knots: np.ndarray, coeffs_ext: np.ndarray) -> PiecewiseZmp:
@@ -183,6 +187,15 @@ class PiecewiseZmp:
             self._deriv[der] = c
         return c
 
+    def _table(self, der: int) -> np.ndarray:
+        """(4 * dim, m + 1) coefficients of the der-th derivative, one column per piece."""
+        tab = self._tables.get(der)
+        if tab is None:
+            c = self._coeffs_der(der)
+            tab = np.ascontiguousarray(c.reshape(c.shape[0], -1).T)
+            self._tables[der] = tab
+        return tab
+
     def locate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(piece index, local time) of absolute times t (hold piece index m after the end)."""
         idx = np.searchsorted(self.knots, t, side="right") - 1
@@ -193,11 +206,20 @@ class PiecewiseZmp:
         """ZMP (der = 0, [m]) or its der-th time derivative [m/s^der] at times t, shape (N, dim)."""
         if der not in (0, 1, 2, 3):
             raise InvalidParameterError("der", "0, 1, 2 or 3", der)
+        tab = self._table(der)
+        d = self.dim
+        ts = scalar_time(t, self.knots[0])
+        if ts is not None:
+            k = bisect.bisect_right(self._knot_list, ts) - 1
+            k = min(max(k, 0), self._last)
+            s = ts - self._knot_list[k]
+            col = tab[:, k]
+            val = ((col[3 * d :] * s + col[2 * d : 3 * d]) * s + col[d : 2 * d]) * s + col[:d]
+            return val.reshape(1, d)
         tt = check_times(t, self.knots[0])
         idx, s = self.locate(tt)
-        c = self._coeffs_der(der)[idx]  # (N, 4, dim)
-        s = s[:, None]
-        return ((c[:, 3] * s + c[:, 2]) * s + c[:, 1]) * s + c[:, 0]
+        c = np.take(tab, idx, axis=1)
+        return (((c[3 * d :] * s + c[2 * d : 3 * d]) * s + c[d : 2 * d]) * s + c[:d]).T
 
     def __call__(self, t: object, der: int = 0) -> np.ndarray:
         return self.evaluate(t, der)
