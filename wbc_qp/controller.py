@@ -47,7 +47,7 @@ from .exceptions import (
 from .jacobians import StanceKinematics
 from .limits import VELOCITY_MODES, JointLimits
 from .pinv import damped_velocity
-from .qp import OsqpSettings, QpProblem, QpSolver
+from .qp import OsqpSettings, QpProblem, QpResult, QpSolver
 from .tasks import ComTask, OrientationTask, PositionTask
 from .zmp_constraint import ZmpConstraint
 
@@ -322,16 +322,19 @@ class WholeBodyController:
         self.qp = QpSolver(p.solver, p.osqp, p.native_solver, p.primal_tol, p.dual_tol)
         self.stats = WbcStats()
         self.previous_reference: np.ndarray | None = None
-        self.previous_com_velocity: np.ndarray | None = None
+        #: CoM velocity (x, y) commanded at the last tick [m/s]; zero (at rest) after a reset. The
+        #: caller may set it (e.g. to a measured value) before the first tick.
+        self.previous_com_velocity: np.ndarray = np.zeros(2)
         self.last_jacobian = np.zeros((12, nj))
-        self.last_qp = None
+        self.last_qp: QpResult | None = None
+        self.last_problem: QpProblem | None = None
         self._double_rows = np.r_[0:3, 9:12]
         self._eye = np.eye(nj)
 
     def reset(self) -> None:
-        """Forget the previous reference, the previous CoM velocity and warm starts."""
+        """Forget the previous reference and warm starts; the previous CoM velocity becomes zero."""
         self.previous_reference = None
-        self.previous_com_velocity = None
+        self.previous_com_velocity = np.zeros(2)
         self.qp.reset()
 
     # ------------------------------------------------------------------ per tick
@@ -418,9 +421,11 @@ class WholeBodyController:
         bounds = self.limits.bounds(cfg.q[7:], p.gain_time, p.control_period, self.previous_reference)
         g = hg = None
         if self.zmp_constraint is not None:
-            prev = self.previous_com_velocity if self.previous_com_velocity is not None else v[0:2]
-            g, hg = self.zmp_constraint.constraint(cfg, support, j[0:2], prev, p.control_period)
+            g, hg = self.zmp_constraint.constraint(
+                cfg, support, j[0:2], self.previous_com_velocity, p.control_period
+            )
         self.stats.qp_solves += 1
-        res = self.qp.solve(QpProblem(h, c, g, hg, a_eq, b_eq, bounds.lower, bounds.upper))
+        self.last_problem = QpProblem(h, c, g, hg, a_eq, b_eq, bounds.lower, bounds.upper)
+        res = self.qp.solve(self.last_problem)
         self.last_qp = res
         return res.x
