@@ -123,8 +123,8 @@ def check_range(
     unit: str = "",
 ) -> float:
     """Return ``value`` as float if finite and inside the interval, else raise naming the interval."""
-    lo_b = "(" if low_open else "["
-    hi_b = ")" if high_open else "]"
+    lo_b = "(" if low_open or math.isinf(low) else "["
+    hi_b = ")" if high_open or math.isinf(high) else "]"
     suffix = f" {unit}" if unit else ""
     allowed = f"a finite number in {lo_b}{low:g}, {high:g}{hi_b}{suffix}"
     try:
