@@ -282,7 +282,10 @@ class StepPlan:
         return self.zmp_trajectory.evaluate(t)
 
     def com(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Reference CoM (position [m], velocity [m/s], acceleration [m/s²]) at times t, each (N, 2)."""
+        """Reference CoM (position [m], velocity [m/s], acceleration [m/s²]) at times t, each (N, 2).
+
+        After the preview the ZMP holds its final value and this is still the exact LIPM solution:
+        x_u stays at the final ZMP and the CoM converges to it (2.23), velocity decaying to 0."""
         return self.com_trajectory.evaluate(t)
 
     def swing(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
