@@ -446,10 +446,10 @@ def plan_step(
 def _floats(name: str, value: object, size: int) -> tuple[float, ...]:
     """Fast check of a short vector: ``size`` finite numbers, returned as floats."""
     try:
-        out = tuple(float(v) for v in value)  # type: ignore[union-attr]
+        out = tuple(map(float, value))  # type: ignore[call-overload]
     except (TypeError, ValueError):
         raise InvalidParameterError(name, f"a sequence of {size} finite numbers", value) from None
-    if len(out) != size or not all(math.isfinite(v) for v in out):
+    if len(out) != size or not math.isfinite(sum(out)):
         raise InvalidParameterError(name, f"a sequence of {size} finite numbers", value)
     return out
 

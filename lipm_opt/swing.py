@@ -167,6 +167,44 @@ def _swing_maps(duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return full, half, shift
 
 
+def _table_from_values(dur: float, values: np.ndarray) -> np.ndarray:
+    """(72, 2) coefficient table from the 16 boundary values (see :func:`_table_map`)."""
+    full, half, shift = _swing_maps(dur)
+    (x0, y0, z0, vx, vy, vz, ax, ay, az, lx, ly, z1, apex, yaw0, yaw1, _) = values
+    bc = np.array(
+        [
+            [x0, y0, yaw0],
+            [vx, vy, 0.0],
+            [ax, ay, 0.0],
+            [lx, ly, yaw1],
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0],
+        ]
+    )
+    bz = np.array([[z0, apex], [vz, 0.0], [az, 0.0], [apex, z1], [0.0, 0.0], [0.0, 0.0]])
+    c_xyyaw = full @ bc  # (3 derivatives, 6 powers, 3 channels x, y, yaw)
+    c_z = half @ bz  # (3 derivatives, 6 powers, 2 pieces)
+    table = np.empty((6, 3, 4, 2))  # power, derivative, channel (x, y, z, yaw), piece
+    table[:, :, [0, 1, 3], 0] = c_xyyaw.transpose(1, 0, 2)
+    table[:, :, [0, 1, 3], 1] = (shift @ c_xyyaw).transpose(1, 0, 2)
+    table[:, :, 2, :] = c_z.transpose(1, 0, 2)
+    return table.reshape(72, 2)
+
+
+@functools.lru_cache(maxsize=256)
+def _table_map(duration: float) -> np.ndarray:
+    """(144, 16) linear map from the boundary values to the flattened table, per duration [s].
+
+    Values: start (x, y, z), start velocity (3), start acceleration (3), landing (x, y), landing
+    z, apex z, start yaw, landing yaw, unused. The table is linear in them, so the map is built
+    column by column from unit values.
+    """
+    cols = [_table_from_values(duration, np.eye(16)[j]).reshape(-1) for j in range(16)]
+    out = np.stack(cols, axis=1)
+    out.setflags(write=False)
+    return out
+
+
 def _make_swing(
     p0: np.ndarray,
     land_xy: np.ndarray,
@@ -180,23 +218,10 @@ def _make_swing(
     yaw1: float,
 ) -> SwingTrajectory:
     """Build the trajectory from validated values (no checks: internal fast path)."""
-    full, half, shift = _swing_maps(dur)
-    bc = np.array(
-        [
-            [p0[0], p0[1], yaw0],
-            [v0[0], v0[1], 0.0],
-            [a0[0], a0[1], 0.0],
-            [land_xy[0], land_xy[1], yaw1],
-            [0.0, 0.0, 0.0],
-            [0.0, 0.0, 0.0],
-        ]
-    )
-    bz = np.array([[p0[2], apex], [v0[2], 0.0], [a0[2], 0.0], [apex, z1], [0.0, 0.0], [0.0, 0.0]])
-    c_xyyaw = full @ bc  # (3 derivatives, 6 powers, 3 channels x, y, yaw)
-    c_z = half @ bz  # (3 derivatives, 6 powers, 2 pieces)
-    table = np.empty((6, 3, 4, 2))  # power, derivative, channel (x, y, z, yaw), piece
-    table[:, :, [0, 1, 3], 0] = c_xyyaw.transpose(1, 0, 2)
-    table[:, :, [0, 1, 3], 1] = (shift @ c_xyyaw).transpose(1, 0, 2)
-    table[:, :, 2, :] = c_z.transpose(1, 0, 2)
+    values = np.array(
+        [p0[0], p0[1], p0[2], v0[0], v0[1], v0[2], a0[0], a0[1], a0[2],
+         land_xy[0], land_xy[1], z1, apex, yaw0, yaw1, 0.0]
+    )  # fmt: skip
+    table = (_table_map(dur) @ values).reshape(72, 2)
     landing3 = np.array([land_xy[0], land_xy[1], z1])
-    return SwingTrajectory(t0, dur, p0, landing3, table.reshape(72, 2), yaw1)
+    return SwingTrajectory(t0, dur, p0, landing3, table, yaw1)
