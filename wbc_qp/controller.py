@@ -240,8 +240,8 @@ class WbcOutput(NamedTuple):
         qdot: joint velocities [rad/s] (12,).
         dq: δq = qdot δt [rad] (4.12).
         q_ref: q_joints + δq [rad], the position-servo references.
-        task_velocity: commanded task velocities (12,) in stack order [m/s, rad/s].
-        task_residual: ``|J qdot - v|_inf`` [m/s, rad/s] (0 for an exact solve).
+        task_velocity: commanded task velocities v (12,) in stack order [m/s, rad/s].
+        jacobian: the stance-fixed stack J (12 x 12) of (4.13) at this tick.
         method: "pinv", "pinv_damped", "qp/<solver>" or "pinv(fallback)".
         base_side: the foot used as base.
     """
@@ -250,9 +250,14 @@ class WbcOutput(NamedTuple):
     dq: np.ndarray
     q_ref: np.ndarray
     task_velocity: np.ndarray
-    task_residual: float
+    jacobian: np.ndarray
     method: str
     base_side: str
+
+    @property
+    def task_residual(self) -> float:
+        """``|J qdot - v|_inf`` [m/s, rad/s]: 0 for an exact solve, > 0 where limits or damping act."""
+        return float(np.abs(self.jacobian @ self.qdot - self.task_velocity).max())
 
 
 @dataclass
@@ -322,14 +327,14 @@ class WholeBodyController:
         self.qp = QpSolver(p.solver, p.osqp, p.native_solver, p.primal_tol, p.dual_tol)
         self.stats = WbcStats()
         self.previous_reference: np.ndarray | None = None
-        #: CoM velocity (x, y) commanded at the last tick [m/s]; zero (at rest) after a reset. The
-        #: caller may set it (e.g. to a measured value) before the first tick.
+        #: CoM velocity (x, y) commanded at the last tick [m/s] (tracked with a ZMP constraint);
+        #: zero (at rest) after a reset. The caller may set it (e.g. measured) before the first tick.
         self.previous_com_velocity: np.ndarray = np.zeros(2)
         self.last_jacobian = np.zeros((12, nj))
         self.last_qp: QpResult | None = None
         self.last_problem: QpProblem | None = None
-        self._double_rows = np.r_[0:3, 9:12]
-        self._eye = np.eye(nj)
+        self._double_weights = self.weights.copy()
+        self._double_weights[3:9] = 0.0
 
     def reset(self) -> None:
         """Forget the previous reference and warm starts; the previous CoM velocity becomes zero."""
@@ -399,25 +404,23 @@ class WholeBodyController:
         dq = qdot * p.gain_time
         q_ref = cfg.q[7:] + dq
         self.previous_reference = q_ref
-        self.previous_com_velocity = j[0:2] @ qdot
-        residual = float(np.max(np.abs(j @ qdot - v)))
-        return WbcOutput(qdot, dq, q_ref, v, residual, label, base)
+        if self.zmp_constraint is not None:
+            self.previous_com_velocity = j[0:2] @ qdot
+        return WbcOutput(qdot, dq, q_ref, v, j, label, base)
 
     def _solve_qp(self, j: np.ndarray, v: np.ndarray, support: str, cfg: Configuration) -> np.ndarray:
         p = self.params
         w = self.weights
-        if support == "double":
-            rows = self._double_rows
-            jo, vo, wo = j[rows], v[rows], w[rows]
+        if support == "double":  # the held foot's rows leave the objective for the equality
+            w = self._double_weights
             a_eq, b_eq = j[3:9], v[3:9]
         else:
-            jo, vo, wo = j, v, w
             a_eq = b_eq = None
-        jw = jo.T * wo
-        h = jw @ jo
+        jw = j.T * w
+        h = jw @ j
         if p.damping:
-            h += p.damping * self._eye
-        c = -(jw @ vo)
+            h.flat[:: h.shape[0] + 1] += p.damping
+        c = -(jw @ v)
         bounds = self.limits.bounds(cfg.q[7:], p.gain_time, p.control_period, self.previous_reference)
         g = hg = None
         if self.zmp_constraint is not None:

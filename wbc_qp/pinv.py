@@ -50,7 +50,7 @@ def damped_velocity(
     mu = check_positive("damping", damping, allow_zero=True)
     jw = jacobian.T if weight is None else jacobian.T * weight
     h = jw @ jacobian
-    h[np.diag_indices_from(h)] += mu
+    h.flat[:: h.shape[0] + 1] += mu
     try:
         return np.linalg.solve(h, jw @ velocity)
     except np.linalg.LinAlgError as exc:

@@ -123,11 +123,15 @@ class QpResult(NamedTuple):
 
 
 def primal_residual(p: QpProblem, x: np.ndarray) -> float:
-    """Max violation of the constraints of ``p`` at ``x`` (0 when feasible)."""
+    """Max violation of the constraints of ``p`` at ``x`` (0 when feasible, NaN for a non-finite x)."""
+    if not np.isfinite(x).all():
+        return float("nan")
     r = 0.0
-    if p.lower is not None:
+    if p.lower is not None and p.upper is not None:
+        r = max(r, float(np.maximum(p.lower - x, x - p.upper).max()))
+    elif p.lower is not None:
         r = max(r, float((p.lower - x).max()))
-    if p.upper is not None:
+    elif p.upper is not None:
         r = max(r, float((x - p.upper).max()))
     if p.G is not None and p.G.shape[0]:
         r = max(r, float((p.G @ x - p.h).max()))
@@ -142,11 +146,11 @@ def dual_residual(
     """Stationarity residual of the Lagrangian at (x, z, y, z_box)."""
     g = p.H @ x + p.c
     if p.G is not None and z is not None and p.G.shape[0]:
-        g = g + p.G.T @ z
+        g += p.G.T @ z
     if p.A is not None and y is not None and p.A.shape[0]:
-        g = g + p.A.T @ y
+        g += p.A.T @ y
     if z_box is not None:
-        g = g + z_box
+        g += z_box
     return float(np.abs(g).max())
 
 
@@ -276,6 +280,10 @@ class QpSolver:
         self._last_x: np.ndarray | None = None
         self._last_dual: np.ndarray | None = None
         self._daqp_buffers: dict[tuple[int, int, int], tuple] = {}
+        if self.native:
+            self._backend = self._solve_osqp_native if solver == "osqp" else self._solve_daqp_native
+        else:
+            self._backend = self._solve_qpsolvers
         self.n_solves = 0
         self.n_failures = 0
 
@@ -343,7 +351,8 @@ class QpSolver:
         self._last_dual = lam if found else None
         z = lam[n : n + m_g] if m_g else None
         y = lam[n + m_g :] if m_a else None
-        return x, found, f"exitflag {exitflag}", int(info["iterations"]), z, y, lam[:n]
+        status = "solved" if exitflag == 1 else f"exitflag {exitflag}"
+        return x, found, status, info["iterations"], z, y, lam[:n]
 
     def _solve_qpsolvers(self, p: QpProblem, n: int, m_g: int, m_a: int) -> tuple:
         init = self._last_x if self._last_x is not None and self._last_x.shape == (n,) else None
@@ -383,15 +392,8 @@ class QpSolver:
         n = problem.c.shape[0]
         m_g = 0 if problem.G is None else problem.G.shape[0]
         m_a = 0 if problem.A is None else problem.A.shape[0]
-        if self.native and self.solver == "osqp":
-            backend = self._solve_osqp_native
-        elif self.native:
-            backend = self._solve_daqp_native
-        else:
-            backend = self._solve_qpsolvers
-        x, found, status, iters, z, y, z_box = backend(problem, n, m_g, m_a)
-        found = found and x is not None
-        if not found:
+        x, found, status, iters, z, y, z_box = self._backend(problem, n, m_g, m_a)
+        if not found or x is None:
             self._fail(problem, status, {"iterations": iters})
         pr = primal_residual(problem, x)
         dr = dual_residual(problem, x, z, y, z_box)
@@ -407,7 +409,8 @@ class QpSolver:
                     "dual_scale": dual_scale,
                 },
             )
-        x = np.array(x, copy=True)
+        if not (self.native and self.solver == "daqp"):  # daqp returns fresh arrays
+            x = np.array(x, copy=True)
         self._last_x = x
         return QpResult(x, self.name, status, iters, pr, dr, z, y, z_box)
 
