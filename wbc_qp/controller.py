@@ -367,6 +367,10 @@ class WholeBodyController:
             q: measured configuration (nq,) in Pinocchio's convention.
             support: "left", "right" (single support on that foot) or "double".
             targets: references of this tick.
+
+        The returned ``q_ref`` is kept as :attr:`previous_reference`, the anchor of the
+        ``"reference_rate"`` velocity limit at the next tick; if the caller changes the reference it
+        sends (e.g. adds the stance-ankle compensation of (4.14)), it should store that value there.
         """
         parse_support(support)
         p = self.params

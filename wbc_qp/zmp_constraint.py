@@ -10,7 +10,10 @@ acceleration, ``ẍ_c ≈ (J_c,xy qdot - ẋ_prev) / dt``. The predicted ZMP is 
 
 The support polygon is the convex hull of the support foot rectangles (sole frames, world xy).
 The constraint has a fixed number of rows (``max_edges``, 8 covers two rectangles); unused rows are
-inactive (``h = +inf``), so the QP keeps one shape.
+inactive (``h = +inf``), so the QP keeps one shape. It is a hard constraint: if no CoM velocity
+within the joint limits puts the predicted ZMP inside the polygon, the QP is infeasible and
+:class:`~wbc_qp.exceptions.QpSolveError` lets the caller fall back. The previous CoM velocity
+starts at zero (robot at rest) unless the caller sets ``WholeBodyController.previous_com_velocity``.
 """
 
 from __future__ import annotations
