@@ -112,12 +112,12 @@ def run_controller(
     for k in range(ticks):
         cfg.update(q)
         start["com_now"] = cfg.com.copy()
-        if k >= ticks // 10:  # after the start-up transient
+        make_targets(k, t, start)
+        if k >= ticks // 10:  # after the start-up transient; references of this tick vs state
             com_err = max(com_err, float(np.abs(t.com_position - cfg.com).max()))
             foot_err = max(
                 foot_err, float(np.abs(t.right_foot_position - cfg.sole_position["right"]).max())
             )
-        make_targets(k, t, start)
         t0 = time.perf_counter()
         out = wbc.step(q, support, t)
         times[k] = time.perf_counter() - t0
