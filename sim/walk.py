@@ -1,0 +1,1125 @@
+"""The closed walking loop of figure 4.8 in MuJoCo (thesis 4.3, 5.1-5.2) and ``python -m sim walk``.
+
+One run: stand in ``home``, shift the CoM over the first stance foot in double support, take
+``steps`` steps, stop with both feet down and the CoM at rest between them. Per control tick
+(default 1 kHz; the thesis ran 150 Hz; physics 1 ms):
+
+1. **measure**: base state and joints from MuJoCo (:class:`sim.state.StateMap`), CoM position and
+   velocity (Pinocchio), the force-torque ZMP (2.1) of :class:`sim.sensors.FootForceTorque`
+   (optionally with seeded noise) low-passed by :class:`wbc_qp.ZmpLowPass` (4.17);
+2. **replan** (4.3.1.1-4.3.1.2), once per step at its start, from the measured CoM (x, y) and the
+   measured stance foot: :func:`lipm_opt.plan_step` (``thesis`` or ``measured`` velocity policy)
+   gives the ZMP, the CoM and the quintic swing trajectory of the step;
+3. **stabilize** (4.10, corrected sign; WALKING_NOTES 1): ``ẋ_c = ẋ_ref + k_x e_xc - k_zx e_zx``;
+4. **whole-body control** (4.12): :class:`wbc_qp.WholeBodyController` by QP or pseudo-inverse,
+   ``q_ref = q + q̇ δt`` with δt the gain time (8 ms, a stiffness; WALKING_NOTES 2); CoM z to a
+   constant reference (default; WALKING_NOTES 3) or to the height measured at each step start
+   (the thesis' setting, ``constant_height=False``), swing foot to its quintic, torso upright;
+5. **implementation notes** (4.3.1.5): stance-ankle compensator (4.14) added to q_ref, and the
+   swing ankle made compliant around touchdown (its servo gain lowered:
+   ``actuator_gainprm[:, 0] = kp``, ``actuator_biasprm[:, 1] = -kp``).
+
+**Phases.** ``settle`` (hold ``home``), ``start`` (double support: a LIPM reference that starts at
+rest and reaches, at the first step's start, the ZMP on the first stance foot and the unstable
+component x_u = x_c + ẋ_c/ω that the first step's plan is bounded for; the CoM moves about 3 cm
+toward the stance foot), then each step: single support (the swing foot follows its quintic) and
+double support (from the planned touchdown, or earlier when the force-torque sensor of the swing
+foot reports contact after ``touchdown_min_fraction`` of the swing), then the stop step
+(:func:`lipm_opt.plan_stop`: the ZMP ends midway between the feet) and a final ``hold``.
+
+**Falls** end the run (never an exception): the base below ``fall_base_height``, a geom other
+than the feet touching the floor, the filtered ZMP outside the support polygon (convex hull of
+the foot boxes in contact) for longer than ``zmp_grace_time``, a non-finite state, or a
+controller error (e.g. a singular Jacobian of the pseudo-inverse).
+
+Public API::
+
+    from sim.walk import WalkParameters, run_walk
+    report = run_walk(WalkParameters(steps=10, controller="qp"))
+    report.summary()               # dict with the JSON fields
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from lipm_opt import GaitParameters, StepPlan, plan_step, plan_stop, quintic_swing
+from lipm_opt.com import BoundedCom
+from lipm_opt.zmp import PiecewiseZmp
+from sim.robot import load_mujoco, load_pinocchio, velocity_limit_vector
+from sim.sensors import FootForceTorque, FootSensorParams
+from sim.state import StateMap
+from wbc_qp import (
+    FootRectangle,
+    Stabilizer,
+    StabilizerGains,
+    StanceAnkleCompensator,
+    WbcParameters,
+    WbcTargets,
+    WholeBodyController,
+    ZmpConstraint,
+    ZmpLowPass,
+    available_solvers,
+)
+
+__all__ = [
+    "PHASES",
+    "LipmReference",
+    "WalkParameterError",
+    "WalkParameters",
+    "WalkReport",
+    "WalkSimulation",
+    "polygon_margin",
+    "run_walk",
+    "start_reference",
+]
+
+SIDES = ("left", "right")
+#: Phase codes of the log, in order.
+PHASES = ("settle", "start", "single", "double", "stop_single", "stop_double", "hold", "ended")
+_SETTLE, _START, _SINGLE, _DOUBLE, _STOP_SINGLE, _STOP_DOUBLE, _HOLD, _ENDED = range(8)
+
+
+class WalkParameterError(ValueError):
+    """A walk parameter is out of its allowed range; the message names it and the range."""
+
+
+def _check(
+    name: str, value: float, low: float, high: float, unit: str = "", *, open_low: bool = False
+) -> None:
+    ok = math.isfinite(value) and (value > low if open_low else value >= low) and value <= high
+    if not ok:
+        lb = "(" if open_low else "["
+        u = f" {unit}" if unit else ""
+        raise WalkParameterError(
+            f"{name} must be a finite number in {lb}{low:g}, {high:g}]{u}, got {value!r}"
+        )
+
+
+@dataclass(frozen=True)
+class WalkParameters:
+    """Everything a walk needs, SI units (gait of tables 4.1/4.5, gains of table 4.6 and (4.16)).
+
+    Gait
+        ``steps`` walking steps (>= 0) then a stop step; ``period`` T [s]; ``double_support_ratio``
+        r; ``single_support_length`` d_ss [m]; ``step_length`` desired Δx, the double-support ZMP
+        shift [m] (the foot advances d_ss + Δx per step); ``step_width`` desired |Δy| [m] (near the
+        hip spacing, 0.15 m here); ``swing_height`` h_sw [m] (table 4.4); ``first_stance`` side;
+        ``velocity_policy`` ``"thesis"`` (4.15, offsets derived from the desired step) or
+        ``"measured"``; ``n_preview`` planned steps.
+    Control
+        ``controller`` ``"qp"`` | ``"pinv"``; ``qp_solver`` (qpsolvers name); ``stabilizer``;
+        ``replan`` (False: one plan of all steps at the first step, section 5.1);
+        ``constant_height`` (True: z_c,ref = CoM height in ``home``; False: reset to the measured
+        height at every step start, the thesis' 30-step setting, which ratchets);
+        ``control_rate`` [Hz]; ``gain_time`` δt of (4.12) [s]; ``zmp_cutoff`` of (4.17) [Hz];
+        ``k_x``, ``k_y``, ``k_zx``, ``k_zy`` [1/s] (table 4.6, corrected sign); ``zmp_constraint``
+        (QP: LIPM ZMP in the support polygon).
+    Implementation notes (4.3.1.5)
+        ``ankle_compensator``, ``compensator_gain`` (4.14); ``landing_ankle_kp`` [N m/rad] of the
+        swing ankle from ``landing_lead`` [s] before the planned touchdown to ``landing_lag`` [s]
+        after it; ``touchdown_detection`` with ``touchdown_min_fraction`` of the swing.
+    Start / stop
+        ``settle_time`` [s] in ``home``; ``start_duration`` [s] of the double-support CoM shift,
+        the last ``start_transfer`` [s] of which moves the ZMP onto the stance foot; ``stop`` (the
+        stop step and ``hold_time`` [s] standing afterwards); ``stop_policy``.
+    Sensing and falls
+        ``ft_force_noise`` [N], ``ft_torque_noise`` [N m] (Gaussian, ``seed``);
+        ``fall_base_height`` [m]; ``zmp_grace_time`` [s]; ``log_rate`` [Hz] of the recorded series.
+    """
+
+    steps: int = 10
+    period: float = 1.0
+    double_support_ratio: float = 0.1
+    single_support_length: float = 0.05
+    step_length: float = 0.2
+    step_width: float = 0.15
+    swing_height: float = 0.05
+    first_stance: str = "left"
+    velocity_policy: str = "thesis"
+    n_preview: int = 3
+    controller: str = "qp"
+    qp_solver: str = "osqp"
+    stabilizer: bool = True
+    replan: bool = True
+    constant_height: bool = True
+    control_rate: float = 1000.0
+    gain_time: float = 0.008
+    zmp_cutoff: float = 5.0
+    k_x: float = 150.0
+    k_y: float = 100.0
+    k_zx: float = 5.0
+    k_zy: float = 10.0
+    zmp_constraint: bool = False
+    gravity_feedforward: bool = True
+    ankle_compensator: bool = True
+    compensator_gain: float = 1.0
+    landing_ankle_kp: float = 300.0
+    landing_lead: float = 0.05
+    landing_lag: float = 0.03
+    touchdown_detection: bool = True
+    touchdown_min_fraction: float = 0.7
+    settle_time: float = 0.3
+    start_duration: float = 1.0
+    start_transfer: float = 0.3
+    stop: bool = True
+    hold_time: float = 1.0
+    stop_policy: str = "thesis"
+    stop_step_length: float | None = None
+    ft_force_noise: float = 0.0
+    ft_torque_noise: float = 0.0
+    seed: int = 0
+    fall_base_height: float = 0.5
+    zmp_grace_time: float = 0.2
+    log_rate: float = 100.0
+
+    def __post_init__(self) -> None:
+        if (
+            not isinstance(self.steps, int)
+            or isinstance(self.steps, bool)
+            or not 0 <= self.steps <= 100000
+        ):
+            raise WalkParameterError(f"steps must be an integer in [0, 100000], got {self.steps!r}")
+        if not isinstance(self.n_preview, int) or not 1 <= self.n_preview <= 50:
+            raise WalkParameterError(f"n_preview must be an integer in [1, 50], got {self.n_preview!r}")
+        _check("period", self.period, 0.2, 5.0, "s")
+        _check("double_support_ratio", self.double_support_ratio, 0.0, 0.9, open_low=True)
+        _check("single_support_length", self.single_support_length, -0.1, 0.15, "m")
+        _check("step_length", self.step_length, -0.3, 0.6, "m")
+        _check("step_width", self.step_width, 0.0, 0.4, "m")
+        _check("swing_height", self.swing_height, 0.0, 0.2, "m", open_low=True)
+        _check("control_rate", self.control_rate, 50.0, 1000.0, "Hz")
+        _check("gain_time", self.gain_time, 0.0, 0.05, "s", open_low=True)
+        _check("zmp_cutoff", self.zmp_cutoff, 0.0, 0.45 * self.control_rate, "Hz", open_low=True)
+        for name in ("k_x", "k_y", "k_zx", "k_zy"):
+            _check(name, getattr(self, name), 0.0, 1000.0, "1/s", open_low=True)
+        if not (self.k_x > self.k_zx and self.k_y > self.k_zy):
+            raise WalkParameterError(
+                f"stabilizer gains need k_x > k_zx > 0 and k_y > k_zy > 0 [1/s], got k_x={self.k_x}, "
+                f"k_zx={self.k_zx}, k_y={self.k_y}, k_zy={self.k_zy}"
+            )
+        _check("compensator_gain", self.compensator_gain, 0.0, 1.0, open_low=True)
+        _check("landing_ankle_kp", self.landing_ankle_kp, 0.0, 3000.0, "N m/rad")
+        _check("landing_lead", self.landing_lead, 0.0, 1.0, "s")
+        _check("landing_lag", self.landing_lag, 0.0, 1.0, "s")
+        _check("touchdown_min_fraction", self.touchdown_min_fraction, 0.0, 1.0)
+        _check("settle_time", self.settle_time, 0.0, 10.0, "s")
+        _check("start_duration", self.start_duration, 0.2, 10.0, "s")
+        _check("start_transfer", self.start_transfer, 0.0, self.start_duration, "s", open_low=True)
+        _check("hold_time", self.hold_time, 0.0, 30.0, "s")
+        if self.stop_step_length is not None:
+            _check("stop_step_length", self.stop_step_length, -0.3, 0.6, "m")
+        _check("ft_force_noise", self.ft_force_noise, 0.0, 100.0, "N")
+        _check("ft_torque_noise", self.ft_torque_noise, 0.0, 10.0, "N m")
+        _check("fall_base_height", self.fall_base_height, 0.0, 0.75, "m", open_low=True)
+        _check("zmp_grace_time", self.zmp_grace_time, 0.0, 5.0, "s")
+        _check("log_rate", self.log_rate, 1.0, self.control_rate, "Hz")
+        for name, allowed in (
+            ("first_stance", SIDES),
+            ("velocity_policy", ("thesis", "measured")),
+            ("stop_policy", ("thesis", "measured")),
+            ("controller", ("qp", "pinv")),
+        ):
+            if getattr(self, name) not in allowed:
+                raise WalkParameterError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+        if self.controller == "qp" and self.qp_solver not in available_solvers():
+            raise WalkParameterError(
+                f"qp_solver must be one of the installed solvers {available_solvers()}, "
+                f"got {self.qp_solver!r}"
+            )
+        if self.zmp_constraint and self.controller != "qp":
+            raise WalkParameterError("zmp_constraint must be False unless controller is 'qp'")
+        if not isinstance(self.seed, int):
+            raise WalkParameterError(f"seed must be an integer, got {self.seed!r}")
+
+    def gait(self, com_height: float, policy: str | None = None) -> GaitParameters:
+        """The planner's gait for a LIPM of height ``com_height`` [m] (landing on z = 0)."""
+        return GaitParameters(
+            period=self.period,
+            double_support_ratio=self.double_support_ratio,
+            single_support_length=self.single_support_length,
+            swing_height=self.swing_height,
+            n_preview=self.n_preview,
+            com_height=com_height,
+            step_length=self.step_length,
+            step_width=self.step_width,
+            velocity_policy=policy or self.velocity_policy,
+            landing_height=0.0,
+        )
+
+    def wbc_parameters(self) -> WbcParameters:
+        """Gains and settings of the whole-body controller at this control rate."""
+        return WbcParameters(
+            gain_time=self.gain_time, control_period=1.0 / self.control_rate, solver=self.qp_solver
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as a JSON-ready dict."""
+        return asdict(self)
+
+    @property
+    def swing_duration(self) -> float:
+        """T (1 - r) [s]."""
+        return self.period * (1.0 - self.double_support_ratio)
+
+
+# ---------------------------------------------------------------------------------- references
+class LipmReference:
+    """A ZMP and its LIPM CoM queried by absolute time (same interface as :class:`lipm_opt.StepPlan`)."""
+
+    __slots__ = ("com_trajectory", "end", "zmp_trajectory")
+
+    def __init__(self, zmp: PiecewiseZmp, com: BoundedCom) -> None:
+        self.zmp_trajectory = zmp
+        self.com_trajectory = com
+        self.end = zmp.end
+
+    def zmp(self, t: object) -> np.ndarray:
+        """ZMP (N, 2) [m]."""
+        return self.zmp_trajectory.evaluate(t)
+
+    def com(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """CoM position [m], velocity [m/s], acceleration [m/s²], each (N, 2)."""
+        return self.com_trajectory.evaluate(t)
+
+
+def hold_reference(com_xy: np.ndarray, t0: float, omega: float) -> LipmReference:
+    """CoM and ZMP at rest at ``com_xy`` [m] from ``t0`` [s]."""
+    c = np.asarray(com_xy, dtype=float)
+    zmp = PiecewiseZmp(np.array([t0, t0 + 1.0]), np.array([[c, [0, 0], [0, 0], [0, 0]]]), c)
+    return LipmReference(zmp, BoundedCom.from_zmp(zmp, omega, com_pos=c, com_vel=np.zeros(2)))
+
+
+def start_reference(
+    com_xy: np.ndarray,
+    stance_xy: np.ndarray,
+    xu_target: np.ndarray,
+    t_start: float,
+    duration: float,
+    transfer: float,
+    omega: float,
+) -> LipmReference:
+    """Gait initiation in double support: from rest at ``com_xy`` to the first step's state.
+
+    The ZMP holds a level P for ``duration - transfer`` then moves (cubic, zero end slopes) onto
+    the first stance foot ``stance_xy`` [m]; at ``t_start + duration`` the unstable component
+    x_u = x_c + ẋ_c/ω (2.12) equals ``xu_target`` [m], the value the first step's plan is bounded
+    for (4.9), and the CoM starts at rest (x_u = x_s = ``com_xy``). x_u(t_start) of the bounded
+    solution (2.16, held value ``xu_target`` after the end) is affine in P, so P is solved exactly.
+    """
+    c0 = np.asarray(com_xy, dtype=float)
+    s = np.asarray(stance_xy, dtype=float)
+    x_end = np.asarray(xu_target, dtype=float)
+    hold = duration - transfer
+    knots = np.array([t_start, t_start + hold, t_start + duration]) if hold > 1e-9 else None
+
+    def build(level: np.ndarray) -> PiecewiseZmp:
+        d = s - level
+        cubic = [level, np.zeros(2), 3.0 * d / transfer**2, -2.0 * d / transfer**3]
+        if knots is None:
+            return PiecewiseZmp(np.array([t_start, t_start + duration]), np.array([cubic]), x_end)
+        flat = [level, np.zeros(2), np.zeros(2), np.zeros(2)]
+        return PiecewiseZmp(knots, np.array([flat, cubic]), x_end)
+
+    u0 = BoundedCom.from_zmp(build(np.zeros(2)), omega).unstable(t_start)[0]
+    u1 = BoundedCom.from_zmp(build(np.ones(2)), omega).unstable(t_start)[0]
+    level = (c0 - u0) / (u1 - u0)
+    zmp = build(level)
+    return LipmReference(zmp, BoundedCom.from_zmp(zmp, omega, com_pos=c0, com_vel=np.zeros(2)))
+
+
+# ------------------------------------------------------------------------------ support polygon
+_PAIRS = {k: np.triu_indices(k, 1) for k in (1, 2, 3, 4, 8)}
+
+
+def polygon_margin(points: np.ndarray, p: np.ndarray) -> float:
+    """Signed distance [m] of ``p`` (2,) to the boundary of the convex hull of ``points`` (k, 2).
+
+    Positive inside (distance to the nearest edge), negative outside (minus the distance to the
+    hull). Uses the support function h(u) = max_s u·s: margin = min over unit u of h(u) - u·p,
+    which is attained at a hull edge normal (inside) or at the direction from the nearest hull
+    point (outside); the candidates are the normals of all point pairs and the directions from
+    every point to p, so the result is exact, with no hull construction. ``-inf`` for no points.
+    """
+    pts = np.asarray(points, dtype=float)
+    k = pts.shape[0]
+    if k == 0:
+        return -math.inf
+    rel = p - pts
+    dist = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+    if k == 1:
+        return -float(dist[0])
+    i, j = _PAIRS[k] if k in _PAIRS else np.triu_indices(k, 1)
+    e = pts[j] - pts[i]
+    length = np.sqrt(np.einsum("ij,ij->i", e, e))
+    keep = length > 1e-12
+    n = np.column_stack([e[keep, 1], -e[keep, 0]]) / length[keep, None]
+    far = dist > 1e-12
+    dirs = np.vstack([n, -n, rel[far] / dist[far, None]])
+    h = (pts @ dirs.T).max(axis=0)
+    return float((h - dirs @ p).min())
+
+
+# ------------------------------------------------------------------------------------- report
+@dataclass
+class WalkReport:
+    """Outcome of a walk (SI units); :meth:`summary` gives the JSON fields."""
+
+    params: WalkParameters
+    steps_completed: int = 0
+    stopped: bool = False
+    fell: bool = False
+    fall_time: float | None = None
+    fall_cause: str | None = None
+    sim_time: float = 0.0
+    wall_time: float = 0.0
+    metrics: dict[str, Any] = field(default_factory=dict)
+    steps: list[dict[str, Any]] = field(default_factory=list)
+    log: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated over wall-clock time of the loop."""
+        return self.sim_time / self.wall_time if self.wall_time > 0.0 else math.nan
+
+    def summary(self) -> dict[str, Any]:
+        """The JSON fields (issue 5) and the parameters; NaN/inf become None."""
+        out: dict[str, Any] = {
+            "steps_requested": self.params.steps,
+            "steps_completed": self.steps_completed,
+            "stopped": self.stopped,
+            "fell": self.fell,
+            "fall_time": self.fall_time,
+            "fall_cause": self.fall_cause,
+        }
+        out.update(self.metrics)
+        out.update(
+            sim_time=self.sim_time,
+            wall_time=self.wall_time,
+            real_time_factor=self.real_time_factor,
+            parameters=self.params.to_dict(),
+            step_records=self.steps,
+        )
+        return _jsonable(out)
+
+    def format(self) -> str:
+        """A readable summary."""
+        p, m = self.params, self.metrics
+        mm = 1e3
+
+        def f(key: str, scale: float = 1.0, fmt: str = ".2f") -> str:
+            v = m.get(key)
+            return "n/a" if v is None or not math.isfinite(v) else format(v * scale, fmt)
+
+        status = (
+            f"FELL at t = {self.fall_time:.3f} s ({self.fall_cause})"
+            if self.fell
+            else ("stopped, standing" if self.stopped else "completed")
+        )
+        rows = [
+            f"walk: {p.controller}{'/' + p.qp_solver if p.controller == 'qp' else ''}, "
+            f"T = {p.period:g} s, r = {p.double_support_ratio:g}, d_ss = {p.single_support_length:g} m, "
+            f"Δx = {p.step_length:g} m, policy {p.velocity_policy}, "
+            f"stabilizer {'on' if p.stabilizer else 'off'}, replan {'on' if p.replan else 'off'}, "
+            f"z_ref {'constant' if p.constant_height else 'reset per step'}, {p.control_rate:g} Hz",
+            f"  steps                {self.steps_completed} / {p.steps} completed; {status}",
+            f"  distance             {f('distance', 1.0, '.3f')} m forward, mean speed "
+            f"{f('mean_speed', 1.0, '.3f')} m/s, mean step {f('mean_step_length', 1.0, '.3f')} m",
+            f"  CoM RMS error        xy {f('com_rms_xy', mm)} mm, z {f('com_rms_z', mm)} mm",
+            f"  ZMP RMS error        xy {f('zmp_rms_xy', mm)} mm (filtered), "
+            f"raw {f('zmp_rms_xy_raw', mm)} mm",
+            f"  ZMP margin min       {f('zmp_margin_min', mm)} mm (raw F/T), "
+            f"{f('zmp_margin_min_filtered', mm)} mm (filtered)",
+            f"  swing RMS error      {f('swing_rms', mm)} mm",
+            f"  tick                 median {f('tick_us_median', 1.0, '.0f')} µs, "
+            f"p90 {f('tick_us_p90', 1.0, '.0f')} µs; QP fallbacks {m.get('qp_fallbacks', 0)}",
+        ]
+        if self.stopped:
+            rows.append(
+                f"  final                CoM {f('final_com_offset', mm)} mm from the feet midpoint, "
+                f"speed {f('final_com_speed', mm)} mm/s"
+            )
+        rows.append(
+            f"  time                 {self.sim_time:.2f} s simulated in {self.wall_time:.2f} s "
+            f"(real-time factor {self.real_time_factor:.2f})"
+        )
+        return "\n".join(rows)
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, np.bool_ | bool):
+        return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, float | np.floating):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+# --------------------------------------------------------------------------------- simulation
+class _Fall(Exception):
+    """Internal: ends the run with a cause (never escapes :meth:`WalkSimulation.step`)."""
+
+
+class WalkSimulation:
+    """The MuJoCo model, the controller of figure 4.8 and the run's bookkeeping.
+
+    Call :meth:`step` (one physics step, the controller when a tick is due) until it returns
+    False, or :meth:`run`. :meth:`report` gives the outcome at any time.
+    """
+
+    def __init__(
+        self, params: WalkParameters | None = None, model: mujoco.MjModel | None = None
+    ) -> None:
+        self.params = p = params or WalkParameters()
+        self.model = m = model if model is not None else load_mujoco()
+        self.data = d = mujoco.MjData(m)
+        key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
+        if key < 0:
+            raise WalkParameterError("model: no keyframe named 'home'")
+        mujoco.mj_resetDataKeyframe(m, d, key)
+        mujoco.mj_forward(m, d)
+        self.dt = float(m.opt.timestep)
+        self.pin_model = load_pinocchio()
+        self.state_map = StateMap(m, self.pin_model)
+        self._com_data = self.pin_model.createData()
+        self.sensors = FootForceTorque(
+            m,
+            FootSensorParams(
+                force_noise_std=p.ft_force_noise, torque_noise_std=p.ft_torque_noise, seed=p.seed
+            ),
+        )
+        self.lowpass = ZmpLowPass(p.zmp_cutoff, p.control_rate)
+        self.lowpass.reset(d.subtree_com[0, :2])
+        self.stabilizer_law = Stabilizer(StabilizerGains(p.k_x, p.k_y, p.k_zx, p.k_zy))
+        feet = self._foot_rectangles()
+        zc = ZmpConstraint(feet) if p.zmp_constraint else None
+        self.wbc = WholeBodyController(
+            self.pin_model,
+            velocity_limit_vector(self.pin_model),
+            p.wbc_parameters(),
+            method=p.controller,
+            zmp_constraint=zc,
+        )
+        self.compensator = StanceAnkleCompensator(self.wbc.config, p.compensator_gain)
+        # Geoms: the feet (for the support polygon and the allowed contacts).
+        self._foot_geom = np.array(
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s}_foot") for s in SIDES], dtype=np.intp
+        )
+        self._allowed = np.zeros(m.ngeom, dtype=bool)
+        self._allowed[self._foot_geom] = True
+        floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        self._allowed[floor] = True
+        size = m.geom_size[self._foot_geom]
+        signs = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float)
+        self._corners_local = np.stack(
+            [np.column_stack([signs * size[i, :2], np.full(4, -size[i, 2])]) for i in range(2)]
+        )  # (2, 4, 3) bottom face of each foot box, in the geom frame
+        self._sole_site = np.array(
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{s}_sole_site") for s in SIDES],
+            dtype=np.intp,
+        )
+        self._base_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
+        # Swing-ankle actuators (compliance at landing) and their nominal gains.
+        self._ankle_act = {
+            s: np.array(
+                [
+                    mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{s}_ankle_{j}")
+                    for j in ("pitch", "roll")
+                ],
+                dtype=np.intp,
+            )
+            for s in SIDES
+        }
+        self._kp_nominal = {s: m.actuator_gainprm[a, 0].copy() for s, a in self._ankle_act.items()}
+        self._soft: dict[str, bool] = {"left": False, "right": False}
+        self._kp_joint = self.state_map.joints_from_ctrl(m.actuator_gainprm[:, 0].copy())
+        self._inv_kp = np.where(self._kp_joint > 0.0, 1.0 / np.maximum(self._kp_joint, 1e-12), 0.0)
+        self._ankle_joint = {
+            s: np.array([self.state_map.joint_names.index(f"{s}_ankle_{j}") for j in ("pitch", "roll")])
+            for s in SIDES
+        }
+        self._grav_data = self.pin_model.createData()
+
+        # Initial measurements.
+        q, v = self.state_map.read(d)
+        com, _ = self._com(q, v)
+        self.com_home = com.copy()
+        self.z_ref = float(com[2])
+        self.omega = math.sqrt(9.81 / self.z_ref)
+        self.walk_gait = p.gait(self.z_ref)
+        self.stop_gait = p.gait(self.z_ref, p.stop_policy)
+        cfg = self.wbc.config.update(q)
+        self.targets = WbcTargets.hold(cfg)
+        self.targets.torso_rotation = np.eye(3)
+        self.targets.left_foot_rotation = np.eye(3)
+        self.targets.right_foot_rotation = np.eye(3)
+        self.targets.com_xy_velocity = np.zeros(2) if p.stabilizer else None
+        self.targets.swing_velocity = np.zeros(6)
+        self._zmp_hold = com[:2].copy()
+        self._feet_hold = {s: cfg.sole_position[s].copy() for s in SIDES}
+        for s in SIDES:
+            self._feet_hold[s][2] = 0.0
+
+        # Phase state.
+        self.phase = _SETTLE
+        self.reference: LipmReference | StepPlan = hold_reference(com[:2], 0.0, self.omega)
+        self.swing: Any = None
+        self.stance = p.first_stance
+        self.step_index = -1
+        self.step_t0 = 0.0
+        self.touchdown_time = math.inf
+        self.master_plan: StepPlan | None = None
+        self.t_start = p.settle_time
+        self.t_first_step = p.settle_time + p.start_duration
+        self.end_time = math.inf
+        self._next_tick = 0.0
+        self._ticks = 0
+        self._tick_ns = np.zeros(self._expected_ticks() + 16, dtype=np.int64)
+        self._zmp_outside_since: float | None = None
+        self.fell = False
+        self.fall_time: float | None = None
+        self.fall_cause: str | None = None
+        self.steps_completed = 0
+        self.stopped = False
+        self.finished = False
+        self.step_records: list[dict[str, Any]] = []
+        self._acc = np.zeros(8)  # sums: com xy², com z², zmp f², zmp raw², n, swing², n_swing, -
+        self._margin_min = math.inf
+        self._margin_min_f = math.inf
+        self._walk_start_x: float | None = None
+        self._log_every = max(1, round(p.control_rate / p.log_rate))
+        self._log_init()
+        self.wall_time = 0.0
+
+    # ------------------------------------------------------------------ helpers
+    def _expected_ticks(self) -> int:
+        p = self.params
+        total = p.settle_time + p.start_duration + p.steps * p.period
+        if p.stop:
+            total += p.period + p.hold_time
+        return math.ceil(total * p.control_rate) + 2
+
+    def _foot_rectangles(self) -> dict[str, FootRectangle]:
+        m = self.model
+        out = {}
+        for s in SIDES:
+            g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s}_foot")
+            pos, size = m.geom_pos[g], m.geom_size[g]
+            out[s] = FootRectangle(
+                pos[0] - size[0], pos[0] + size[0], pos[1] - size[1], pos[1] + size[1]
+            )
+        return out
+
+    def _com(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        cd = self._com_data
+        pin.centerOfMass(self.pin_model, cd, q, v)
+        return cd.com[0], cd.vcom[0]
+
+    def _log_init(self) -> None:
+        n = self._expected_ticks() // self._log_every + 2
+        cols = {
+            "t": 1, "phase": 1, "stance": 1, "com": 3, "com_ref": 3, "com_vel": 2, "com_vel_ref": 2,
+            "zmp": 2, "zmp_raw": 2, "zmp_ref": 2, "swing": 3, "swing_ref": 3, "stance_foot": 3,
+            "stance_yaw": 1, "feet": 6, "contact": 2, "margin": 1, "margin_filtered": 1, "base_z": 1,
+        }  # fmt: skip
+        self._log = {k: np.full((n, c), np.nan) for k, c in cols.items()}
+        self._log_n = 0
+
+    def _soften(self, side: str, soft: bool) -> None:
+        if self._soft[side] == soft:
+            return
+        a = self._ankle_act[side]
+        kp = np.full(2, self.params.landing_ankle_kp) if soft else self._kp_nominal[side]
+        self.model.actuator_gainprm[a, 0] = kp
+        self.model.actuator_biasprm[a, 1] = -kp
+        j = self._ankle_joint[side]
+        self._inv_kp[j] = 1.0 / kp if kp[0] > 0.0 else 0.0
+        self._soft[side] = soft
+
+    def _gravity_offset(self, q: np.ndarray, support: str, zmp_ref: np.ndarray) -> np.ndarray:
+        """Servo offset τ/kp [rad] holding the static gravity load (the ``home`` ctrl's idea).
+
+        τ = g(q) - J_f^T F with the sole wrench F balancing the base rows, J_f,b^T F = g_b (the
+        thesis' joint PID servos have integral action; MuJoCo's are P). In double support the
+        two single-support solutions are blended by the reference ZMP's position between the feet.
+        """
+        g = pin.computeGeneralizedGravity(self.pin_model, self._grav_data, q)
+        cfg = self.wbc.config
+        if support == "double":
+            pl, pr = cfg.sole_position["left"][:2], cfg.sole_position["right"][:2]
+            e = pl - pr
+            alpha = min(max(float((zmp_ref - pr) @ e / (e @ e)), 0.0), 1.0)
+            weights = (("left", alpha), ("right", 1.0 - alpha))
+        else:
+            weights = ((support, 1.0),)
+        tau = np.zeros(cfg.nj)
+        for side, w in weights:
+            if w <= 0.0:
+                continue
+            jf = cfg.frame_jacobian(cfg.sole_frame[side])
+            f = np.linalg.solve(jf[:, :6].T, g[:6])
+            tau += w * (g[6:] - jf[:, 6:].T @ f)
+        return tau * self._inv_kp
+
+    def _foot_corners(self) -> np.ndarray:
+        """World xy of the bottom corners of both foot boxes, (2, 4, 2)."""
+        d = self.data
+        r = d.geom_xmat[self._foot_geom].reshape(2, 3, 3)
+        w = (
+            np.matmul(self._corners_local, r.transpose(0, 2, 1))
+            + d.geom_xpos[self._foot_geom][:, None, :]
+        )
+        return w[:, :, :2]
+
+    # ------------------------------------------------------------------ phases
+    def _begin_start(self, com: np.ndarray) -> None:
+        p = self.params
+        stance_xy = self.data.site_xpos[self._sole_site[SIDES.index(self.stance)], :2].copy()
+        swing_xyz = self.data.site_xpos[self._sole_site[1 - SIDES.index(self.stance)]].copy()
+        # The first step's thesis design (its x_u target depends on the stance foot only).
+        dry = plan_step(
+            p.gait(self.z_ref, "thesis"),
+            com[:2],
+            (0.0, 0.0),
+            stance_xy,
+            self.stance,
+            swing_xyz,
+            self.t_first_step,
+        )
+        self.reference = start_reference(
+            com[:2],
+            stance_xy,
+            dry.xu_target,
+            self.t_start,
+            p.start_duration,
+            p.start_transfer,
+            self.omega,
+        )
+        self.phase = _START
+
+    def _begin_step(self, t: float, com: np.ndarray, vcom: np.ndarray) -> None:
+        p = self.params
+        d = self.data
+        if self.step_index >= 0:
+            self.stance = "right" if self.stance == "left" else "left"
+        self.step_index += 1
+        k = self.step_index
+        i_st = SIDES.index(self.stance)
+        stance_xy = d.site_xpos[self._sole_site[i_st], :2].copy()
+        swing_xyz = d.site_xpos[self._sole_site[1 - i_st]].copy()
+        if not p.constant_height:
+            self.z_ref = float(com[2])
+        is_stop = p.stop and k >= p.steps
+        if is_stop:
+            fwd = (
+                p.single_support_length + p.step_length
+                if p.stop_step_length is None
+                else p.stop_step_length
+            )
+            plan = plan_stop(
+                self.stop_gait,
+                com[:2],
+                vcom[:2],
+                stance_xy,
+                self.stance,
+                swing_xyz,
+                t,
+                stance_foot=stance_xy,
+                stop_step_length=fwd,
+            )
+            self.reference = plan
+            self.swing = plan.swing_trajectory
+            self.phase = _STOP_SINGLE
+        elif p.replan or self.master_plan is None:
+            gait = self.walk_gait
+            if not p.replan:
+                gait = GaitParameters(**{**_gait_kwargs(gait), "n_preview": max(p.steps, 1)})
+            plan = plan_step(gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t)
+            if not p.replan:
+                self.master_plan = plan
+            self.reference = plan
+            self.swing = plan.swing_trajectory
+            self.phase = _SINGLE
+        else:
+            plan = self.master_plan
+            self.reference = plan
+            self.swing = quintic_swing(
+                swing_xyz, plan.footholds[k], t, p.swing_duration, p.swing_height, landing_height=0.0
+            )
+            self.phase = _SINGLE
+        self.step_t0 = t
+        self.touchdown_time = t + (self.swing.duration if self.swing is not None else p.swing_duration)
+        if self._walk_start_x is None:
+            self._walk_start_x = float(com[0])
+        shift = (
+            plan.step_length
+            if (p.replan or k == 0 or is_stop)
+            else tuple(plan.shifts[min(k, len(plan.shifts) - 1)])
+        )
+        self.step_records.append(
+            {
+                "index": k,
+                "t0": t,
+                "stance": self.stance,
+                "stop": is_stop,
+                "stance_foot": stance_xy.tolist(),
+                "com": com[:2].tolist(),
+                "com_vel": vcom[:2].tolist(),
+                "step_length": [float(shift[0]), float(shift[1])],
+                "planned_landing": [float(v) for v in self.swing.landing[:2]],
+                "feasible": bool(getattr(plan, "feasible", True)),
+                "landing": None,
+                "touchdown": None,
+            }
+        )
+
+    def _begin_double(self, t: float) -> None:
+        d = self.data
+        for i, s in enumerate(SIDES):
+            self._feet_hold[s] = d.site_xpos[self._sole_site[i]].copy()
+            self._feet_hold[s][2] = 0.0
+        rec = self.step_records[-1]
+        rec["landing"] = self._feet_hold[("right" if self.stance == "left" else "left")][:2].tolist()
+        rec["touchdown"] = t - self.step_t0
+        self.phase = _STOP_DOUBLE if self.phase == _STOP_SINGLE else _DOUBLE
+
+    # ------------------------------------------------------------------ control tick
+    def _tick(self) -> None:
+        p = self.params
+        d = self.data
+        t = float(d.time)
+        q, v = self.state_map.read(d)
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+            raise _Fall("simulation_unstable: non-finite state")
+        com, vcom = self._com(q, v)
+        reading = self.sensors.read(d)
+        contact = reading.in_contact
+        if contact.any():
+            zmp_raw = reading.zmp[:2]
+            self._zmp_hold = zmp_raw
+        else:  # no foot loaded: the ZMP is undefined; the filter holds its last input
+            zmp_raw = self._zmp_hold
+        zmp_f = self.lowpass.update(zmp_raw)
+
+        # --- phase machine
+        ph = self.phase
+        if ph == _SETTLE and t >= self.t_start - 1e-9:
+            self._begin_start(com)
+        elif ph == _START and t >= self.t_first_step - 1e-9:
+            if p.steps == 0 and not p.stop:
+                self._finish(t)
+                return
+            self._begin_step(t, com, vcom)
+        elif ph in (_SINGLE, _STOP_SINGLE):
+            s = t - self.step_t0
+            swing_side = 1 - SIDES.index(self.stance)
+            early = (
+                p.touchdown_detection
+                and contact[swing_side]
+                and s >= p.touchdown_min_fraction * self.swing.duration
+            )
+            if t >= self.touchdown_time - 1e-9 or early:
+                self._begin_double(t)
+        if self.phase in (_DOUBLE, _STOP_DOUBLE) and t >= self.step_t0 + self.reference.duration - 1e-9:
+            if self.phase == _DOUBLE:
+                self.steps_completed += 1
+                if p.stop or self.step_index + 1 < p.steps:
+                    self._begin_step(t, com, vcom)
+                else:
+                    self._finish(t)
+                    return
+            else:
+                self.stopped = True
+                self.phase = _HOLD
+                self.end_time = t + p.hold_time
+        if self.phase == _HOLD and t >= self.end_time - 1e-9:
+            self._finish(t)
+            return
+
+        # --- references
+        ref = self.reference
+        c_ref, cv_ref, _ = ref.com(t)
+        z_ref = ref.zmp(t)[0]
+        c_ref, cv_ref = c_ref[0], cv_ref[0]
+        tg = self.targets
+        tg.com_position[0] = c_ref[0]
+        tg.com_position[1] = c_ref[1]
+        tg.com_position[2] = self.z_ref
+        if p.stabilizer:
+            tg.com_xy_velocity[:] = self.stabilizer_law.command(c_ref, cv_ref, z_ref, com[:2], zmp_f)
+        ph = self.phase
+        swing_pos = None
+        if ph in (_SINGLE, _STOP_SINGLE):
+            support = self.stance
+            swing_name = "right" if support == "left" else "left"
+            sp, sv, _ = self.swing.evaluate(t)
+            swing_pos = sp[0]
+            (tg.right_foot_position if swing_name == "right" else tg.left_foot_position)[:] = swing_pos
+            tg.swing_velocity[0:3] = sv[0]
+            # Compliant swing ankle around the planned touchdown (4.3.1.5).
+            self._soften(swing_name, t >= self.touchdown_time - p.landing_lead)
+        else:
+            support = "double"
+            tg.left_foot_position[:] = self._feet_hold["left"]
+            tg.right_foot_position[:] = self._feet_hold["right"]
+            tg.swing_velocity[0:3] = 0.0
+            if ph in (_DOUBLE, _STOP_DOUBLE):
+                landed = "right" if self.stance == "left" else "left"
+                self._soften(landed, t < self.touchdown_time + p.landing_lag)
+            else:
+                self._soften("left", False)
+                self._soften("right", False)
+
+        # --- whole-body control (4.12) and the stance-ankle compensator (4.14)
+        try:
+            out = self.wbc.step(q, support, tg)
+        except Exception as exc:  # singular Jacobian, QP failure without fallback, bad targets
+            raise _Fall(f"controller_error: {type(exc).__name__}: {exc}") from exc
+        q_ref = out.q_ref
+        if p.gravity_feedforward:
+            q_ref = q_ref + self._gravity_offset(q, support, z_ref)
+        if p.ankle_compensator:
+            if support == "double":
+                q_ref = (
+                    q_ref
+                    + self.compensator.compensation("left")
+                    + self.compensator.compensation("right")
+                )
+            else:
+                q_ref = q_ref + self.compensator.compensation(support)
+        d.ctrl[:] = self.state_map.ctrl_from_joints(q_ref)
+
+        # --- measurements of the run and fall checks
+        corners = self._foot_corners()
+        pts = corners[contact].reshape(-1, 2)
+        margin = polygon_margin(pts, zmp_raw) if contact.any() else -math.inf
+        margin_f = polygon_margin(pts, zmp_f) if contact.any() else -math.inf
+        walking = self.phase in (_SINGLE, _DOUBLE)
+        if walking:
+            a = self._acc
+            e = com[:2] - c_ref
+            a[0] += e @ e
+            a[1] += (com[2] - self.z_ref) ** 2
+            ez = zmp_f - z_ref
+            a[2] += ez @ ez
+            ez = zmp_raw - z_ref
+            a[3] += ez @ ez
+            a[4] += 1
+            if swing_pos is not None:
+                sw = d.site_xpos[self._sole_site[SIDES.index(swing_name)]]
+                es = sw - swing_pos
+                a[5] += es @ es
+                a[6] += 1
+        if self.phase >= _START:
+            self._margin_min = min(self._margin_min, margin)
+            self._margin_min_f = min(self._margin_min_f, margin_f)
+        if margin_f < 0.0:
+            if self._zmp_outside_since is None:
+                self._zmp_outside_since = t
+            elif t - self._zmp_outside_since > p.zmp_grace_time:
+                raise _Fall("zmp_outside_support")
+        else:
+            self._zmp_outside_since = None
+        if self._ticks % self._log_every == 0:
+            self._record(
+                t, com, vcom, c_ref, cv_ref, zmp_f, zmp_raw, z_ref, swing_pos, contact, margin, margin_f
+            )
+        self._ticks += 1
+
+    def _record(
+        self,
+        t: float,
+        com: np.ndarray,
+        vcom: np.ndarray,
+        c_ref: np.ndarray,
+        cv_ref: np.ndarray,
+        zmp_f: np.ndarray,
+        zmp_raw: np.ndarray,
+        z_ref: np.ndarray,
+        swing_ref: np.ndarray | None,
+        contact: np.ndarray,
+        margin: float,
+        margin_f: float,
+    ) -> None:
+        i = self._log_n
+        lg = self._log
+        if i >= lg["t"].shape[0]:
+            return
+        d = self.data
+        i_st = SIDES.index(self.stance)
+        sites = d.site_xpos[self._sole_site]
+        lg["t"][i, 0] = t
+        lg["phase"][i, 0] = self.phase
+        lg["stance"][i, 0] = i_st
+        lg["com"][i] = com
+        lg["com_ref"][i, :2] = c_ref
+        lg["com_ref"][i, 2] = self.z_ref
+        lg["com_vel"][i] = vcom[:2]
+        lg["com_vel_ref"][i] = cv_ref
+        lg["zmp"][i] = zmp_f
+        lg["zmp_raw"][i] = zmp_raw
+        lg["zmp_ref"][i] = z_ref
+        lg["swing"][i] = sites[1 - i_st]
+        if swing_ref is not None:
+            lg["swing_ref"][i] = swing_ref
+        lg["stance_foot"][i] = sites[i_st]
+        xm = d.site_xmat[self._sole_site[i_st]]
+        lg["stance_yaw"][i, 0] = math.atan2(xm[3], xm[0])
+        lg["feet"][i] = sites.reshape(-1)
+        lg["contact"][i] = contact
+        lg["margin"][i, 0] = margin
+        lg["margin_filtered"][i, 0] = margin_f
+        lg["base_z"][i, 0] = d.xpos[self._base_body, 2]
+        self._log_n = i + 1
+
+    def _finish(self, t: float) -> None:
+        self.phase = _ENDED
+        self.finished = True
+
+    def _check_physics(self) -> None:
+        d = self.data
+        if d.xpos[self._base_body, 2] < self.params.fall_base_height:
+            raise _Fall("base_height")
+        n = d.ncon
+        if n:
+            geoms = d.contact.geom
+            ok = self._allowed[geoms]
+            if not ok.all():
+                bad = geoms[~ok.all(axis=1)][0]
+                names = [mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, int(g)) for g in bad]
+                other = [nm for nm, a in zip(names, self._allowed[bad], strict=True) if not a]
+                raise _Fall(f"link_contact: {other[0] if other else names[0]}")
+
+    # ------------------------------------------------------------------ loop
+    def step(self) -> bool:
+        """One physics step, with a control tick when one is due; False once the run has ended.
+
+        After the end (fall or finish) the physics keeps stepping with the last commands (for the
+        viewer) but nothing is measured.
+        """
+        d = self.data
+        if self.finished or self.fell:
+            mujoco.mj_step(self.model, d)
+            return False
+        try:
+            if d.time >= self._next_tick - 1e-9:
+                t0 = time.perf_counter_ns()
+                self._tick()
+                if self._ticks - 1 < self._tick_ns.shape[0]:
+                    self._tick_ns[self._ticks - 1] = time.perf_counter_ns() - t0
+                self._next_tick += 1.0 / self.params.control_rate
+                if self.finished:
+                    return False
+            mujoco.mj_step(self.model, d)
+            self._check_physics()
+        except _Fall as exc:
+            self.fell = True
+            self.fall_time = float(d.time)
+            self.fall_cause = str(exc)
+            return False
+        return True
+
+    def run(self, viewer: bool = False, video: str | None = None) -> WalkReport:
+        """Run to the end (or the fall); optionally in the viewer or recording ``video``."""
+        total = self._expected_ticks() / self.params.control_rate + 1.0
+        start = time.perf_counter()
+        if viewer:
+            from sim.render import run_viewer
+
+            run_viewer(self.model, self.data, self.step, total)
+        elif video is not None:
+            from sim.render import VideoRecorder
+
+            with VideoRecorder(self.model, video) as rec:
+                rec.capture(self.data)
+                while self.step():
+                    rec.capture(self.data)
+                for _ in range(500):  # show the end (the stance or the fall)
+                    self.step()
+                    rec.capture(self.data)
+        else:
+            step = self.step
+            while step():
+                pass
+        self.wall_time = time.perf_counter() - start
+        return self.report()
+
+    # ------------------------------------------------------------------ report
+    def report(self) -> WalkReport:
+        """The outcome so far."""
+        p = self.params
+        a = self._acc
+        n = a[4]
+        ticks = self._tick_ns[: min(self._ticks, self._tick_ns.shape[0])]
+        us = ticks / 1e3
+        metrics: dict[str, Any] = {
+            "com_rms_xy": math.sqrt(a[0] / n) if n else math.nan,
+            "com_rms_z": math.sqrt(a[1] / n) if n else math.nan,
+            "zmp_rms_xy": math.sqrt(a[2] / n) if n else math.nan,
+            "zmp_rms_xy_raw": math.sqrt(a[3] / n) if n else math.nan,
+            "zmp_margin_min": self._margin_min,
+            "zmp_margin_min_filtered": self._margin_min_f,
+            "swing_rms": math.sqrt(a[5] / a[6]) if a[6] else math.nan,
+            "tick_us_median": float(np.median(us)) if us.size else math.nan,
+            "tick_us_p90": float(np.percentile(us, 90)) if us.size else math.nan,
+            "ticks": int(self._ticks),
+            "qp_fallbacks": int(self.wbc.stats.fallbacks),
+            "qp_failures": int(self.wbc.stats.qp_failures),
+        }
+        com = self.data.subtree_com[0]
+        if self._walk_start_x is not None:
+            dist = float(com[0]) - self._walk_start_x
+            walk_time = max(float(self.data.time) - self.t_first_step, 1e-9)
+            metrics["distance"] = dist
+            metrics["mean_speed"] = dist / walk_time
+        lengths = [r["step_length"][0] for r in self.step_records if not r["stop"]]
+        metrics["mean_step_length"] = (
+            float(np.mean(lengths)) + p.single_support_length if lengths else math.nan
+        )
+        if self.stopped:
+            feet = self.data.site_xpos[self._sole_site, :2]
+            mid = feet.mean(axis=0)
+            q, v = self.state_map.read(self.data)
+            _, vcom = self._com(q, v)
+            metrics["final_com_offset"] = float(np.linalg.norm(com[:2] - mid))
+            metrics["final_com_speed"] = float(np.linalg.norm(vcom[:2]))
+        log = {k: v[: self._log_n].copy() for k, v in self._log.items()}
+        return WalkReport(
+            params=p,
+            steps_completed=self.steps_completed,
+            stopped=self.stopped,
+            fell=self.fell,
+            fall_time=self.fall_time,
+            fall_cause=self.fall_cause,
+            sim_time=float(self.data.time),
+            wall_time=self.wall_time,
+            metrics=metrics,
+            steps=self.step_records,
+            log=log,
+        )
+
+
+def _gait_kwargs(g: GaitParameters) -> dict[str, Any]:
+    return {f.name: getattr(g, f.name) for f in fields(g)}
+
+
+def run_walk(
+    params: WalkParameters | None = None, viewer: bool = False, video: str | None = None
+) -> WalkReport:
+    """Build a :class:`WalkSimulation` and run it to the end."""
+    return WalkSimulation(params).run(viewer=viewer, video=video)
