@@ -41,9 +41,12 @@ Public API::
 
 from __future__ import annotations
 
+import argparse
+import json
 import math
 import time
 from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -77,6 +80,7 @@ __all__ = [
     "WalkReport",
     "WalkSimulation",
     "polygon_margin",
+    "polygon_margins",
     "run_walk",
     "start_reference",
 ]
@@ -336,35 +340,51 @@ def start_reference(
 
 
 # ------------------------------------------------------------------------------ support polygon
-_PAIRS = {k: np.triu_indices(k, 1) for k in (1, 2, 3, 4, 8)}
+_PAIRS = {k: np.triu_indices(k, 1) for k in (2, 3, 4, 8)}
+
+
+def polygon_margins(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """Signed distances [m] of ``queries`` (m, 2) to the boundary of the convex hull of ``points``.
+
+    Positive inside (distance to the nearest edge), negative outside (minus the distance to the
+    hull), ``-inf`` for no points. With the support function h(u) = max_s u·s of the points, the
+    margin is min over unit u of h(u) - u·q: inside, the minimum is at an outward edge normal of
+    the hull, and every hull edge joins two of the points, so the normals of all point pairs
+    contain it (other directions give larger values); outside, it is at the direction from the
+    nearest hull point to q, an edge normal or a vertex-to-q direction, which are added for the
+    queries found outside. Exact, vectorised, no hull construction.
+    """
+    pts = np.asarray(points, dtype=float)
+    q = np.asarray(queries, dtype=float).reshape(-1, 2)
+    k = pts.shape[0]
+    if k == 0:
+        return np.full(q.shape[0], -math.inf)
+    if k == 1:
+        return -np.sqrt(((q - pts[0]) ** 2).sum(axis=1))
+    i, j = _PAIRS[k] if k in _PAIRS else np.triu_indices(k, 1)
+    e = pts[j] - pts[i]
+    n = np.empty((2 * e.shape[0], 2))
+    n[: e.shape[0], 0] = e[:, 1]
+    n[: e.shape[0], 1] = -e[:, 0]
+    n[: e.shape[0]] /= np.maximum(np.sqrt((e * e).sum(axis=1)), 1e-15)[:, None]
+    n[e.shape[0] :] = -n[: e.shape[0]]
+    h = (pts @ n.T).max(axis=0)
+    out = (h[:, None] - n @ q.T).min(axis=0)
+    for r in np.flatnonzero(out < 0.0):
+        rel = q[r] - pts
+        dist = np.sqrt((rel * rel).sum(axis=1))
+        far = dist > 1e-15
+        if not far.all():  # q is one of the points: on the boundary
+            out[r] = 0.0
+            continue
+        u = rel / dist[:, None]
+        out[r] = min(out[r], float(((pts @ u.T).max(axis=0) - u @ q[r]).min()))
+    return out
 
 
 def polygon_margin(points: np.ndarray, p: np.ndarray) -> float:
-    """Signed distance [m] of ``p`` (2,) to the boundary of the convex hull of ``points`` (k, 2).
-
-    Positive inside (distance to the nearest edge), negative outside (minus the distance to the
-    hull). Uses the support function h(u) = max_s u·s: margin = min over unit u of h(u) - u·p,
-    which is attained at a hull edge normal (inside) or at the direction from the nearest hull
-    point (outside); the candidates are the normals of all point pairs and the directions from
-    every point to p, so the result is exact, with no hull construction. ``-inf`` for no points.
-    """
-    pts = np.asarray(points, dtype=float)
-    k = pts.shape[0]
-    if k == 0:
-        return -math.inf
-    rel = p - pts
-    dist = np.sqrt(np.einsum("ij,ij->i", rel, rel))
-    if k == 1:
-        return -float(dist[0])
-    i, j = _PAIRS[k] if k in _PAIRS else np.triu_indices(k, 1)
-    e = pts[j] - pts[i]
-    length = np.sqrt(np.einsum("ij,ij->i", e, e))
-    keep = length > 1e-12
-    n = np.column_stack([e[keep, 1], -e[keep, 0]]) / length[keep, None]
-    far = dist > 1e-12
-    dirs = np.vstack([n, -n, rel[far] / dist[far, None]])
-    h = (pts @ dirs.T).max(axis=0)
-    return float((h - dirs @ p).min())
+    """:func:`polygon_margins` of one point ``p`` (2,) [m]."""
+    return float(polygon_margins(points, np.asarray(p, dtype=float).reshape(1, 2))[0])
 
 
 # ------------------------------------------------------------------------------------- report
@@ -383,6 +403,8 @@ class WalkReport:
     metrics: dict[str, Any] = field(default_factory=dict)
     steps: list[dict[str, Any]] = field(default_factory=list)
     log: dict[str, np.ndarray] = field(default_factory=dict)
+    foot_half_size: tuple[float, float] | None = None
+    foot_offset: dict[str, tuple[float, float]] | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -554,6 +576,8 @@ class WalkSimulation:
             for s in SIDES
         }
         self._grav_data = self.pin_model.createData()
+        self._weight = float(pin.computeTotalMass(self.pin_model)) * 9.81
+        self._wrench = np.zeros(6)
 
         # Initial measurements.
         q, v = self.state_map.read(d)
@@ -571,6 +595,7 @@ class WalkSimulation:
         self.targets.com_xy_velocity = np.zeros(2) if p.stabilizer else None
         self.targets.swing_velocity = np.zeros(6)
         self._zmp_hold = com[:2].copy()
+        self._queries = np.zeros((2, 2))
         self._feet_hold = {s: cfg.sole_position[s].copy() for s in SIDES}
         for s in SIDES:
             self._feet_hold[s][2] = 0.0
@@ -652,11 +677,13 @@ class WalkSimulation:
         self._soft[side] = soft
 
     def _gravity_offset(self, q: np.ndarray, support: str, zmp_ref: np.ndarray) -> np.ndarray:
-        """Servo offset τ/kp [rad] holding the static gravity load (the ``home`` ctrl's idea).
+        """Servo offset τ/kp [rad] that holds the static gravity load (the ``home`` ctrl's idea).
 
-        τ = g(q) - J_f^T F with the sole wrench F balancing the base rows, J_f,b^T F = g_b (the
-        thesis' joint PID servos have integral action; MuJoCo's are P). In double support the
-        two single-support solutions are blended by the reference ZMP's position between the feet.
+        τ = g(q) - J_f^T F, F the sole's static contact wrench (world-aligned at the sole):
+        force M g e_z and moment (c - p_f) x M g e_z, which balances the base rows of g(q). The
+        thesis' joint servos are PID (integral action); MuJoCo's are P, and without this offset
+        they sag under the load. In double support the two single-support solutions are blended
+        by the reference ZMP's position between the feet.
         """
         g = pin.computeGeneralizedGravity(self.pin_model, self._grav_data, q)
         cfg = self.wbc.config
@@ -667,13 +694,16 @@ class WalkSimulation:
             weights = (("left", alpha), ("right", 1.0 - alpha))
         else:
             weights = ((support, 1.0),)
-        tau = np.zeros(cfg.nj)
+        tau = g[6:].copy()
+        wrench = self._wrench
+        weight = self._weight
         for side, w in weights:
             if w <= 0.0:
                 continue
-            jf = cfg.frame_jacobian(cfg.sole_frame[side])
-            f = np.linalg.solve(jf[:, :6].T, g[:6])
-            tau += w * (g[6:] - jf[:, 6:].T @ f)
+            r = cfg.com - cfg.sole_position[side]
+            wrench[0:3] = (0.0, 0.0, w * weight)
+            wrench[3:6] = (w * weight * r[1], -w * weight * r[0], 0.0)
+            tau -= cfg.frame_jacobian(cfg.sole_frame[side])[:, 6:].T @ wrench
         return tau * self._inv_kp
 
     def _foot_corners(self) -> np.ndarray:
@@ -806,6 +836,7 @@ class WalkSimulation:
         q, v = self.state_map.read(d)
         if not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise _Fall("simulation_unstable: non-finite state")
+        self._check_physics()
         com, vcom = self._com(q, v)
         reading = self.sensors.read(d)
         contact = reading.in_contact
@@ -907,8 +938,9 @@ class WalkSimulation:
         # --- measurements of the run and fall checks
         corners = self._foot_corners()
         pts = corners[contact].reshape(-1, 2)
-        margin = polygon_margin(pts, zmp_raw) if contact.any() else -math.inf
-        margin_f = polygon_margin(pts, zmp_f) if contact.any() else -math.inf
+        self._queries[0] = zmp_raw
+        self._queries[1] = zmp_f
+        margin, margin_f = polygon_margins(pts, self._queries).tolist()
         walking = self.phase in (_SINGLE, _DOUBLE)
         if walking:
             a = self._acc
@@ -1019,14 +1051,14 @@ class WalkSimulation:
         try:
             if d.time >= self._next_tick - 1e-9:
                 t0 = time.perf_counter_ns()
+                i = self._ticks
                 self._tick()
-                if self._ticks - 1 < self._tick_ns.shape[0]:
-                    self._tick_ns[self._ticks - 1] = time.perf_counter_ns() - t0
+                if i < self._tick_ns.shape[0]:
+                    self._tick_ns[i] = time.perf_counter_ns() - t0
                 self._next_tick += 1.0 / self.params.control_rate
                 if self.finished:
                     return False
             mujoco.mj_step(self.model, d)
-            self._check_physics()
         except _Fall as exc:
             self.fell = True
             self.fall_time = float(d.time)
@@ -1111,6 +1143,14 @@ class WalkSimulation:
             metrics=metrics,
             steps=self.step_records,
             log=log,
+            foot_half_size=(
+                float(self.model.geom_size[self._foot_geom[0], 0]),
+                float(self.model.geom_size[self._foot_geom[0], 1]),
+            ),
+            foot_offset={
+                s: (float(self.model.geom_pos[g, 0]), float(self.model.geom_pos[g, 1]))
+                for s, g in zip(SIDES, self._foot_geom, strict=True)
+            },
         )
 
 
@@ -1123,3 +1163,151 @@ def run_walk(
 ) -> WalkReport:
     """Build a :class:`WalkSimulation` and run it to the end."""
     return WalkSimulation(params).run(viewer=viewer, video=video)
+
+
+# ---------------------------------------------------------------------------------------- CLI
+def _number(kind: type, name: str) -> Any:
+    def parse(text: str) -> Any:
+        try:
+            return kind(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"{name} must be a {kind.__name__}, got {text!r}") from exc
+
+    return parse
+
+
+def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
+    """The :class:`WalkParameters` of parsed ``walk`` arguments (raises WalkParameterError)."""
+    kw: dict[str, Any] = {
+        "controller": args.controller,
+        "qp_solver": args.qp_solver,
+        "steps": args.steps,
+        "period": args.period,
+        "double_support_ratio": args.double_support_ratio,
+        "single_support_length": args.single_support_length,
+        "step_length": args.step_length,
+        "step_width": args.step_width,
+        "swing_height": args.swing_height,
+        "stabilizer": not args.no_stabilizer,
+        "replan": not args.no_replan,
+        "constant_height": args.constant_height,
+        "velocity_policy": args.velocity_policy,
+        "control_rate": args.control_rate,
+        "gain_time": args.gain_time,
+        "seed": args.seed,
+        "ft_force_noise": args.ft_noise,
+        "ft_torque_noise": args.ft_torque_noise,
+        "zmp_constraint": args.zmp_constraint,
+        "gravity_feedforward": not args.no_gravity_offset,
+        "stop": not args.no_stop,
+    }
+    return WalkParameters(**kw)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The walk options (shared with ``sim bench`` for its overrides)."""
+    d = WalkParameters()
+    p.add_argument("--controller", choices=("qp", "pinv"), default=d.controller, help="WBC (default qp)")
+    p.add_argument("--qp-solver", default=d.qp_solver, metavar="NAME", help="qpsolvers name (osqp)")
+    p.add_argument("--steps", type=_number(int, "--steps"), default=d.steps, help="walking steps (10)")
+    p.add_argument("--period", type=_number(float, "--period"), default=d.period, help="T [s] (1.0)")
+    p.add_argument(
+        "--double-support-ratio", type=_number(float, "--double-support-ratio"),
+        default=d.double_support_ratio, metavar="R", help="r = T_ds / T (0.1)",
+    )  # fmt: skip
+    p.add_argument(
+        "--single-support-length", type=_number(float, "--single-support-length"),
+        default=d.single_support_length, metavar="D", help="d_ss [m] (0.05)",
+    )  # fmt: skip
+    p.add_argument(
+        "--step-length", type=_number(float, "--step-length"), default=d.step_length, metavar="DX",
+        help="desired double-support ZMP shift Δx [m] (0.2); the foot advances d_ss + Δx",
+    )  # fmt: skip
+    p.add_argument(
+        "--step-width", type=_number(float, "--step-width"), default=d.step_width, metavar="DY",
+        help="lateral ZMP shift |Δy| [m] (0.15, the hip spacing)",
+    )  # fmt: skip
+    p.add_argument(
+        "--swing-height", type=_number(float, "--swing-height"), default=d.swing_height,
+        metavar="H", help="swing apex h_sw [m] (0.05)",
+    )  # fmt: skip
+    p.add_argument("--no-stabilizer", action="store_true", help="CoM by the WBC's P law (4.8) only")
+    p.add_argument("--no-replan", action="store_true", help="plan all steps once (section 5.1)")
+    p.add_argument(
+        "--constant-height", action=argparse.BooleanOptionalAction, default=d.constant_height,
+        help="z_c,ref constant (default); --no-constant-height resets it to the measured CoM "
+        "height at each step start, the thesis' 30-step setting (ratchets)",
+    )  # fmt: skip
+    p.add_argument(
+        "--velocity-policy", choices=("thesis", "measured"), default=d.velocity_policy,
+        help="initial CoM velocity of each replanned reference (thesis: 4.15, derived offsets)",
+    )  # fmt: skip
+    p.add_argument(
+        "--control-rate", type=_number(float, "--control-rate"), default=d.control_rate,
+        metavar="HZ", help="control rate [Hz] (1000; the thesis ran 150)",
+    )  # fmt: skip
+    p.add_argument(
+        "--gain-time", type=_number(float, "--gain-time"), default=d.gain_time, metavar="S",
+        help="δt of (4.12) [s] (0.008)",
+    )  # fmt: skip
+    p.add_argument("--seed", type=_number(int, "--seed"), default=d.seed, help="noise seed (0)")
+    p.add_argument(
+        "--ft-noise", type=_number(float, "--ft-noise"), default=0.0, metavar="N",
+        help="force-torque force noise std [N] (0)",
+    )  # fmt: skip
+    p.add_argument(
+        "--ft-torque-noise", type=_number(float, "--ft-torque-noise"), default=0.0, metavar="NM",
+        help="force-torque torque noise std [N m] (0)",
+    )  # fmt: skip
+    p.add_argument("--zmp-constraint", action="store_true", help="QP: LIPM ZMP inside the support")
+    p.add_argument(
+        "--no-gravity-offset", action="store_true",
+        help="no static gravity offset τ_g/kp on the servo references",
+    )  # fmt: skip
+    p.add_argument("--no-stop", action="store_true", help="end after the last step, no stop step")
+
+
+def main(args: argparse.Namespace) -> int:
+    """``python -m sim walk``: 0 if the walk ended without a fall, 1 after a fall, 2 on bad input."""
+    try:
+        params = parameters_from_args(args)
+    except WalkParameterError as exc:
+        print(f"error: {exc}")
+        return 2
+    from sim.render import RenderUnavailableError
+
+    try:
+        report = WalkSimulation(params).run(viewer=args.viewer, video=args.video)
+    except RenderUnavailableError as exc:
+        print(f"error: {exc}")
+        return 2
+    print(report.format())
+    if args.json is not None:
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(report.summary(), indent=1))
+        print(f"  json                 {path}")
+    if args.plots is not None:
+        from sim.plots import write_plots
+
+        for f in write_plots(report, args.plots):
+            print(f"  plot                 {f}")
+    if args.video is not None:
+        print(f"  video                {args.video}")
+    return 1 if report.fell else 0
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register the ``walk`` subcommand."""
+    p = subparsers.add_parser(
+        "walk",
+        help="walk in MuJoCo: start, N replanned steps, stop (figure 4.8); print the summary",
+        description=__doc__.split("\n\n")[0] if __doc__ else None,
+    )
+    add_arguments(p)
+    p.add_argument("--json", metavar="OUT", default=None, help="write the report as JSON")
+    p.add_argument("--plots", metavar="DIR", default=None, help="write figures 4.11-4.14, 5.1-5.4")
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--viewer", action="store_true", help="show the walk in mujoco.viewer")
+    out.add_argument("--video", metavar="OUT", default=None, help="record to OUT (.mp4 or .gif)")
+    p.set_defaults(func=main)
