@@ -45,7 +45,7 @@ import argparse
 import json
 import math
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -81,6 +81,7 @@ __all__ = [
     "WalkSimulation",
     "polygon_margin",
     "polygon_margins",
+    "rectangle_margins",
     "run_walk",
     "start_reference",
 ]
@@ -162,7 +163,10 @@ class WalkParameters:
     k_zx: float = 5.0
     k_zy: float = 10.0
     zmp_constraint: bool = False
-    gravity_feedforward: bool = True
+    qp_damping: float = 1e-6
+    com_damping: float = 20.0
+    com_height_offset: float = 0.0
+    load_feedforward: str = "lipm"
     ankle_compensator: bool = True
     compensator_gain: float = 1.0
     landing_ankle_kp: float = 300.0
@@ -209,6 +213,9 @@ class WalkParameters:
                 f"stabilizer gains need k_x > k_zx > 0 and k_y > k_zy > 0 [1/s], got k_x={self.k_x}, "
                 f"k_zx={self.k_zx}, k_y={self.k_y}, k_zy={self.k_zy}"
             )
+        _check("com_damping", self.com_damping, 0.0, 100.0)
+        _check("qp_damping", self.qp_damping, 0.0, 1.0)
+        _check("com_height_offset", self.com_height_offset, -0.15, 0.1, "m")
         _check("compensator_gain", self.compensator_gain, 0.0, 1.0, open_low=True)
         _check("landing_ankle_kp", self.landing_ankle_kp, 0.0, 3000.0, "N m/rad")
         _check("landing_lead", self.landing_lead, 0.0, 1.0, "s")
@@ -230,6 +237,7 @@ class WalkParameters:
             ("velocity_policy", ("thesis", "measured")),
             ("stop_policy", ("thesis", "measured")),
             ("controller", ("qp", "pinv")),
+            ("load_feedforward", ("lipm", "gravity", "none")),
         ):
             if getattr(self, name) not in allowed:
                 raise WalkParameterError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
@@ -261,7 +269,10 @@ class WalkParameters:
     def wbc_parameters(self) -> WbcParameters:
         """Gains and settings of the whole-body controller at this control rate."""
         return WbcParameters(
-            gain_time=self.gain_time, control_period=1.0 / self.control_rate, solver=self.qp_solver
+            gain_time=self.gain_time,
+            control_period=1.0 / self.control_rate,
+            solver=self.qp_solver,
+            damping=self.qp_damping,
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -379,6 +390,31 @@ def polygon_margins(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
             continue
         u = rel / dist[:, None]
         out[r] = min(out[r], float(((pts @ u.T).max(axis=0) - u @ q[r]).min()))
+    return out
+
+
+def rectangle_margins(corners: np.ndarray, queries: np.ndarray) -> list[float]:
+    """:func:`polygon_margins` for a rectangle given by its corners (4, 2) in the order
+    (+x, +y), (-x, +y), (-x, -y), (+x, -y) of its own axes (the single-support foot box).
+
+    In the rectangle's frame, inside: min(a - |u|, b - |v|); outside: minus the distance
+    hypot(max(|u| - a, 0), max(|v| - b, 0)). Plain floats: the common case of every tick.
+    """
+    (x0, y0), (x1, y1), (x2, y2), _ = corners.tolist()
+    ax, ay = x0 - x1, y0 - y1  # 2a along the box x axis
+    bx, by = x1 - x2, y1 - y2  # 2b along the box y axis
+    la, lb = math.hypot(ax, ay), math.hypot(bx, by)
+    ax, ay, bx, by = ax / la, ay / la, bx / lb, by / lb
+    cx, cy = 0.5 * (x0 + x2), 0.5 * (y0 + y2)
+    a, b = 0.5 * la, 0.5 * lb
+    out = []
+    for qx, qy in queries.tolist():
+        u = abs(ax * (qx - cx) + ay * (qy - cy)) - a
+        v = abs(bx * (qx - cx) + by * (qy - cy)) - b
+        if u <= 0.0 and v <= 0.0:
+            out.append(-max(u, v))
+        else:
+            out.append(-math.hypot(max(u, 0.0), max(v, 0.0)))
     return out
 
 
@@ -538,6 +574,9 @@ class WalkSimulation:
             zmp_constraint=zc,
         )
         self.compensator = StanceAnkleCompensator(self.wbc.config, p.compensator_gain)
+        # The base foot of the double support is the foot that carried the single support
+        # before it (the loaded one); the landed foot is held by its task (see _begin_double).
+        self._wbc_params = {s: replace(self.wbc.params, double_support_base=s) for s in SIDES}
         # Geoms: the feet (for the support polygon and the allowed contacts).
         self._foot_geom = np.array(
             [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s}_foot") for s in SIDES], dtype=np.intp
@@ -547,7 +586,7 @@ class WalkSimulation:
         floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
         self._allowed[floor] = True
         size = m.geom_size[self._foot_geom]
-        signs = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float)
+        signs = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float)  # counter-clockwise
         self._corners_local = np.stack(
             [np.column_stack([signs * size[i, :2], np.full(4, -size[i, 2])]) for i in range(2)]
         )  # (2, 4, 3) bottom face of each foot box, in the geom frame
@@ -575,18 +614,20 @@ class WalkSimulation:
             s: np.array([self.state_map.joint_names.index(f"{s}_ankle_{j}") for j in ("pitch", "roll")])
             for s in SIDES
         }
-        self._grav_data = self.pin_model.createData()
-        self._weight = float(pin.computeTotalMass(self.pin_model)) * 9.81
+        self._mass = float(pin.computeTotalMass(self.pin_model))
+        self._force = np.array([0.0, 0.0, self._mass * 9.81])
         self._wrench = np.zeros(6)
 
         # Initial measurements.
         q, v = self.state_map.read(d)
         com, _ = self._com(q, v)
         self.com_home = com.copy()
-        self.z_ref = float(com[2])
-        self.omega = math.sqrt(9.81 / self.z_ref)
-        self.walk_gait = p.gait(self.z_ref)
-        self.stop_gait = p.gait(self.z_ref, p.stop_policy)
+        self.z_home = float(com[2])
+        self.z_ref = self.z_home
+        self.z_walk = self.z_home + p.com_height_offset
+        self.omega = math.sqrt(9.81 / self.z_walk)
+        self.walk_gait = p.gait(self.z_walk)
+        self.stop_gait = p.gait(self.z_walk, p.stop_policy)
         cfg = self.wbc.config.update(q)
         self.targets = WbcTargets.hold(cfg)
         self.targets.torso_rotation = np.eye(3)
@@ -676,34 +717,40 @@ class WalkSimulation:
         self._inv_kp[j] = 1.0 / kp if kp[0] > 0.0 else 0.0
         self._soft[side] = soft
 
-    def _gravity_offset(self, q: np.ndarray, support: str, zmp_ref: np.ndarray) -> np.ndarray:
-        """Servo offset τ/kp [rad] that holds the static gravity load (the ``home`` ctrl's idea).
+    def _load_offset(self, support: str, zmp_ref: np.ndarray, com_acc: np.ndarray | None) -> np.ndarray:
+        """Servo offset τ/kp [rad] holding the planned load (the ``home`` ctrl's idea, per tick).
 
-        τ = g(q) - J_f^T F, F the sole's static contact wrench (world-aligned at the sole):
-        force M g e_z and moment (c - p_f) x M g e_z, which balances the base rows of g(q). The
-        thesis' joint servos are PID (integral action); MuJoCo's are P, and without this offset
-        they sag under the load. In double support the two single-support solutions are blended
-        by the reference ZMP's position between the feet.
+        The thesis' joint servos are PID (integral action); MuJoCo's are P and sag under load.
+        With the contact force f = M (ẍ_c,ref - g) (LIPM: horizontal ẍ_ref, or 0 for the static
+        gravity load only) the joints hold, quasi-statically, τ = J_c^T f - Σ J_i^T F_i (the
+        generalized force of a uniform field is J_c^T of its resultant: g(q) = -M J_c^T g). The
+        sole wrenches F_i = w_i (f, (c - p_w) x f), Σ w_i = 1, p_w = Σ w_i p_i, balance the base
+        rows; their centre of pressure is the LIPM ZMP c - z_c ẍ_c/g of the reference. In double
+        support w follows the reference ZMP's position between the feet.
         """
-        g = pin.computeGeneralizedGravity(self.pin_model, self._grav_data, q)
         cfg = self.wbc.config
+        f = self._force
+        if com_acc is None:
+            f[0] = f[1] = 0.0
+        else:
+            f[0], f[1] = self._mass * com_acc[0], self._mass * com_acc[1]
         if support == "double":
-            pl, pr = cfg.sole_position["left"][:2], cfg.sole_position["right"][:2]
-            e = pl - pr
-            alpha = min(max(float((zmp_ref - pr) @ e / (e @ e)), 0.0), 1.0)
+            pl, pr = cfg.sole_position["left"], cfg.sole_position["right"]
+            e = pl[:2] - pr[:2]
+            alpha = min(max(float((zmp_ref - pr[:2]) @ e / (e @ e)), 0.0), 1.0)
             weights = (("left", alpha), ("right", 1.0 - alpha))
+            p_w = alpha * pl + (1.0 - alpha) * pr
         else:
             weights = ((support, 1.0),)
-        tau = g[6:].copy()
+            p_w = cfg.sole_position[support]
         wrench = self._wrench
-        weight = self._weight
+        wrench[3:6] = np.cross(cfg.com - p_w, f)
+        tau = cfg.com_jacobian[:, 6:].T @ f
         for side, w in weights:
             if w <= 0.0:
                 continue
-            r = cfg.com - cfg.sole_position[side]
-            wrench[0:3] = (0.0, 0.0, w * weight)
-            wrench[3:6] = (w * weight * r[1], -w * weight * r[0], 0.0)
-            tau -= cfg.frame_jacobian(cfg.sole_frame[side])[:, 6:].T @ wrench
+            wrench[0:3] = f
+            tau -= w * (cfg.frame_jacobian(cfg.sole_frame[side])[:, 6:].T @ wrench)
         return tau * self._inv_kp
 
     def _foot_corners(self) -> np.ndarray:
@@ -723,7 +770,7 @@ class WalkSimulation:
         swing_xyz = self.data.site_xpos[self._sole_site[1 - SIDES.index(self.stance)]].copy()
         # The first step's thesis design (its x_u target depends on the stance foot only).
         dry = plan_step(
-            p.gait(self.z_ref, "thesis"),
+            p.gait(self.z_walk, "thesis"),
             com[:2],
             (0.0, 0.0),
             stance_xy,
@@ -752,8 +799,7 @@ class WalkSimulation:
         i_st = SIDES.index(self.stance)
         stance_xy = d.site_xpos[self._sole_site[i_st], :2].copy()
         swing_xyz = d.site_xpos[self._sole_site[1 - i_st]].copy()
-        if not p.constant_height:
-            self.z_ref = float(com[2])
+        self.z_ref = self.z_walk if p.constant_height else float(com[2])
         is_stop = p.stop and k >= p.steps
         if is_stop:
             fwd = (
@@ -820,6 +866,7 @@ class WalkSimulation:
 
     def _begin_double(self, t: float) -> None:
         d = self.data
+        self.wbc.params = self._wbc_params[self.stance]
         for i, s in enumerate(SIDES):
             self._feet_hold[s] = d.site_xpos[self._sole_site[i]].copy()
             self._feet_hold[s][2] = 0.0
@@ -884,15 +931,21 @@ class WalkSimulation:
 
         # --- references
         ref = self.reference
-        c_ref, cv_ref, _ = ref.com(t)
-        z_ref = ref.zmp(t)[0]
-        c_ref, cv_ref = c_ref[0], cv_ref[0]
+        c_ref, cv_ref, c_acc = ref.com(t)
+        p_ref = ref.zmp(t)[0]
+        c_ref, cv_ref, c_acc = c_ref[0], cv_ref[0], c_acc[0]
         tg = self.targets
         tg.com_position[0] = c_ref[0]
         tg.com_position[1] = c_ref[1]
+        if self.phase == _START and p.com_height_offset:
+            u = min(max((t - self.t_start) / p.start_duration, 0.0), 1.0)
+            self.z_ref = self.z_home + p.com_height_offset * u * u * (3.0 - 2.0 * u)
         tg.com_position[2] = self.z_ref
         if p.stabilizer:
-            tg.com_xy_velocity[:] = self.stabilizer_law.command(c_ref, cv_ref, z_ref, com[:2], zmp_f)
+            cmd = self.stabilizer_law.command(c_ref, cv_ref, p_ref, com[:2], zmp_f)
+            if p.com_damping:
+                cmd = cmd + p.com_damping * (cv_ref - vcom[:2])
+            tg.com_xy_velocity[:] = cmd
         ph = self.phase
         swing_pos = None
         if ph in (_SINGLE, _STOP_SINGLE):
@@ -922,8 +975,9 @@ class WalkSimulation:
         except Exception as exc:  # singular Jacobian, QP failure without fallback, bad targets
             raise _Fall(f"controller_error: {type(exc).__name__}: {exc}") from exc
         q_ref = out.q_ref
-        if p.gravity_feedforward:
-            q_ref = q_ref + self._gravity_offset(q, support, z_ref)
+        if p.load_feedforward != "none":
+            acc = c_acc if p.load_feedforward == "lipm" else None
+            q_ref = q_ref + self._load_offset(support, p_ref, acc)
         if p.ankle_compensator:
             if support == "double":
                 q_ref = (
@@ -937,19 +991,24 @@ class WalkSimulation:
 
         # --- measurements of the run and fall checks
         corners = self._foot_corners()
-        pts = corners[contact].reshape(-1, 2)
         self._queries[0] = zmp_raw
         self._queries[1] = zmp_f
-        margin, margin_f = polygon_margins(pts, self._queries).tolist()
+        if contact[0] and contact[1]:
+            margin, margin_f = polygon_margins(corners.reshape(8, 2), self._queries).tolist()
+        elif contact[0] or contact[1]:
+            box = corners[0 if contact[0] else 1]  # counter-clockwise (see _corners_local)
+            margin, margin_f = rectangle_margins(box, self._queries)
+        else:
+            margin = margin_f = -math.inf
         walking = self.phase in (_SINGLE, _DOUBLE)
         if walking:
             a = self._acc
             e = com[:2] - c_ref
             a[0] += e @ e
             a[1] += (com[2] - self.z_ref) ** 2
-            ez = zmp_f - z_ref
+            ez = zmp_f - p_ref
             a[2] += ez @ ez
-            ez = zmp_raw - z_ref
+            ez = zmp_raw - p_ref
             a[3] += ez @ ez
             a[4] += 1
             if swing_pos is not None:
@@ -969,7 +1028,7 @@ class WalkSimulation:
             self._zmp_outside_since = None
         if self._ticks % self._log_every == 0:
             self._record(
-                t, com, vcom, c_ref, cv_ref, zmp_f, zmp_raw, z_ref, swing_pos, contact, margin, margin_f
+                t, com, vcom, c_ref, cv_ref, zmp_f, zmp_raw, p_ref, swing_pos, contact, margin, margin_f
             )
         self._ticks += 1
 
@@ -982,7 +1041,7 @@ class WalkSimulation:
         cv_ref: np.ndarray,
         zmp_f: np.ndarray,
         zmp_raw: np.ndarray,
-        z_ref: np.ndarray,
+        p_ref: np.ndarray,
         swing_ref: np.ndarray | None,
         contact: np.ndarray,
         margin: float,
@@ -1005,7 +1064,7 @@ class WalkSimulation:
         lg["com_vel_ref"][i] = cv_ref
         lg["zmp"][i] = zmp_f
         lg["zmp_raw"][i] = zmp_raw
-        lg["zmp_ref"][i] = z_ref
+        lg["zmp_ref"][i] = p_ref
         lg["swing"][i] = sites[1 - i_st]
         if swing_ref is not None:
             lg["swing_ref"][i] = swing_ref
@@ -1198,7 +1257,7 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         "ft_force_noise": args.ft_noise,
         "ft_torque_noise": args.ft_torque_noise,
         "zmp_constraint": args.zmp_constraint,
-        "gravity_feedforward": not args.no_gravity_offset,
+        "load_feedforward": args.load_feedforward,
         "stop": not args.no_stop,
     }
     return WalkParameters(**kw)
@@ -1261,8 +1320,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     p.add_argument("--zmp-constraint", action="store_true", help="QP: LIPM ZMP inside the support")
     p.add_argument(
-        "--no-gravity-offset", action="store_true",
-        help="no static gravity offset τ_g/kp on the servo references",
+        "--load-feedforward", choices=("lipm", "gravity", "none"), default=d.load_feedforward,
+        help="servo offset τ/kp for the planned load: LIPM contact wrench (default), static "
+        "gravity only, or none (the thesis' plain q + δq)",
     )  # fmt: skip
     p.add_argument("--no-stop", action="store_true", help="end after the last step, no stop step")
 
