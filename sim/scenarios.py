@@ -12,9 +12,12 @@ name                          setting                               thesis outco
 ``no_replan``                 (4.10), one plan of all steps         fell during step 2 (5.1)
 ============================  ====================================  =========================
 
-Targets of issue 5 (QP unless noted): ``long_walk`` 200 steps at the thesis gait with this
-project's defaults (stabilizer, constant z_c,ref); ``fast_walk`` 200 steps at a faster gait;
-``long_steps`` with both controllers: longer steps that bring the swing knee near straight.
+The thesis rows run the thesis' controller (:data:`THESIS`). The other rows run this project's
+defaults (:class:`sim.walk.WalkParameters`: stabilizer with CoM velocity damping, LIPM load
+feed-forward, constant z_c,ref), with both controllers: ``thesis_rate`` at 150 Hz,
+``long_walk`` 200 steps at the thesis gait, ``fast_walk`` 200 steps at T = 0.7 s, and
+``tall_walk`` with the CoM 8 cm higher, knees near straight, where the pseudo-inverse meets the
+singularity and the damped, joint-limited QP does not.
 
 ``--quick`` shortens every scenario (see :func:`scenarios`) so that the table runs in minutes.
 """
@@ -38,61 +41,75 @@ class Scenario(NamedTuple):
     params: WalkParameters
 
 
+#: The thesis' own controller on this model: the corrected stabilizer (4.10) without this
+#: project's CoM velocity damping, and plain ``q + δq`` servo references (no load feed-forward:
+#: table A.1's I gain of 1 is negligible next to P = 3000, so the thesis' servos were P(D) too).
+THESIS = {"com_damping": 0.0, "load_feedforward": "none"}
+
 #: (name, description, thesis outcome, steps, quick steps, parameter overrides, controllers)
 _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]], ...] = (
     (
         "no_stabilizer",
-        "no stabilizer (4.8), z_ref reset per step",
+        "thesis: no stabilizer (4.8), z_ref reset per step",
         "fell after 6 steps",
         30,
         10,
-        {"stabilizer": False, "constant_height": False},
+        {**THESIS, "stabilizer": False, "constant_height": False},
         ("pinv", "qp"),
     ),
     (
         "stabilizer",
-        "stabilizer (4.10), z_ref reset per step",
+        "thesis: stabilizer (4.10), z_ref reset per step",
         "30 steps, no fall",
         30,
         10,
-        {"constant_height": False},
+        {**THESIS, "constant_height": False},
         ("pinv", "qp"),
     ),
     (
         "constant_height",
-        "stabilizer, constant z_ref",
+        "thesis: stabilizer, constant z_ref",
         "fell after 16 steps",
         30,
         10,
-        {"constant_height": True},
+        {**THESIS, "constant_height": True},
         ("pinv", "qp"),
     ),
     (
         "no_replan",
-        "stabilizer, planned once (5.1)",
+        "thesis: stabilizer, planned once (5.1)",
         "fell during step 2",
         10,
         6,
-        {"replan": False},
+        {**THESIS, "replan": False},
         ("pinv", "qp"),
     ),
-    ("long_walk", "thesis gait, 200 steps", "-", 200, 20, {}, ("qp",)),
+    (
+        "thesis_rate",
+        "defaults at the thesis' 150 Hz control rate",
+        "(30 steps at 150 Hz)",
+        30,
+        6,
+        {"control_rate": 150.0},
+        ("pinv", "qp"),
+    ),
+    ("long_walk", "defaults, thesis gait, 200 steps", "-", 200, 20, {}, ("pinv", "qp")),
     (
         "fast_walk",
-        "T = 0.8 s, r = 0.15, Δx = 0.2 m, 200 steps",
+        "defaults, T = 0.7 s, r = 0.15, 200 steps",
         "-",
         200,
         20,
-        {"period": 0.8, "double_support_ratio": 0.15},
-        ("qp",),
+        {"period": 0.7, "double_support_ratio": 0.15},
+        ("pinv", "qp"),
     ),
     (
-        "long_steps",
-        "Δx = 0.35 m (swing knee near straight)",
+        "tall_walk",
+        "defaults, CoM 8 cm higher (knees near straight)",
         "-",
         20,
         8,
-        {"step_length": 0.35},
+        {"com_height_offset": 0.08},
         ("pinv", "qp"),
     ),
 )

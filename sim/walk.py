@@ -163,7 +163,7 @@ class WalkParameters:
     k_zx: float = 5.0
     k_zy: float = 10.0
     zmp_constraint: bool = False
-    qp_damping: float = 1e-6
+    qp_damping: float = 1e-2
     com_damping: float = 20.0
     com_height_offset: float = 0.0
     load_feedforward: str = "lipm"
@@ -666,6 +666,7 @@ class WalkSimulation:
         self.step_records: list[dict[str, Any]] = []
         self._acc = np.zeros(8)  # sums: com xy², com z², zmp f², zmp raw², n, swing², n_swing, -
         self._margin_min = math.inf
+        self._flight_ticks = 0
         self._margin_min_f = math.inf
         self._walk_start_x: float | None = None
         self._log_every = max(1, round(p.control_rate / p.log_rate))
@@ -1017,8 +1018,11 @@ class WalkSimulation:
                 a[5] += es @ es
                 a[6] += 1
         if self.phase >= _START:
-            self._margin_min = min(self._margin_min, margin)
-            self._margin_min_f = min(self._margin_min_f, margin_f)
+            if contact.any():  # no foot loaded: the ZMP is undefined (counted apart)
+                self._margin_min = min(self._margin_min, margin)
+                self._margin_min_f = min(self._margin_min_f, margin_f)
+            else:
+                self._flight_ticks += 1
         if margin_f < 0.0:
             if self._zmp_outside_since is None:
                 self._zmp_outside_since = t
@@ -1165,6 +1169,7 @@ class WalkSimulation:
             "zmp_rms_xy_raw": math.sqrt(a[3] / n) if n else math.nan,
             "zmp_margin_min": self._margin_min,
             "zmp_margin_min_filtered": self._margin_min_f,
+            "no_contact_ticks": self._flight_ticks,
             "swing_rms": math.sqrt(a[5] / a[6]) if a[6] else math.nan,
             "tick_us_median": float(np.median(us)) if us.size else math.nan,
             "tick_us_p90": float(np.percentile(us, 90)) if us.size else math.nan,
