@@ -16,7 +16,9 @@ The thesis rows run the thesis' controller (:data:`THESIS`). The other rows run 
 defaults (:class:`sim.walk.WalkParameters`: stabilizer with CoM velocity damping, LIPM load
 feed-forward, constant z_c,ref), with both controllers: ``thesis_rate`` at 150 Hz,
 ``long_walk`` 200 steps at the thesis gait, ``fast_walk`` 200 steps at T = 0.7 s, and
-``tall_walk`` with the CoM 8 cm higher, knees near straight, where the pseudo-inverse meets the
+``measured_policy`` with the measured initial velocity (its step length has a gain of about
+55 on the measured x_u, so it needs, and mostly rides, reach bounds), ``tall_walk`` with the CoM
+8 cm higher, knees near straight, where the pseudo-inverse meets the
 singularity and the damped, joint-limited QP does not.
 
 ``--quick`` shortens every scenario (see :func:`scenarios`) so that the table runs in minutes.
@@ -91,6 +93,19 @@ _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]]
         30,
         6,
         {"control_rate": 150.0},
+        ("pinv", "qp"),
+    ),
+    (
+        "measured_policy",
+        "defaults, measured velocity policy, Δx in [0.15, 0.25] m",
+        "-",
+        30,
+        6,
+        {
+            "velocity_policy": "measured",
+            "step_length_bounds": (0.15, 0.25),
+            "step_width_bounds": (0.12, 0.18),
+        },
         ("pinv", "qp"),
     ),
     ("long_walk", "defaults, thesis gait, 200 steps", "-", 200, 20, {}, ("pinv", "qp")),

@@ -150,6 +150,8 @@ class WalkParameters:
     first_stance: str = "left"
     velocity_policy: str = "thesis"
     n_preview: int = 3
+    step_length_bounds: tuple[float, float] | None = None
+    step_width_bounds: tuple[float, float] | None = None
     controller: str = "qp"
     qp_solver: str = "osqp"
     stabilizer: bool = True
@@ -248,6 +250,20 @@ class WalkParameters:
             )
         if self.zmp_constraint and self.controller != "qp":
             raise WalkParameterError("zmp_constraint must be False unless controller is 'qp'")
+        for name in ("step_length_bounds", "step_width_bounds"):
+            b = getattr(self, name)
+            if b is not None:
+                ok = isinstance(b, tuple | list) and len(b) == 2
+                if not ok or not all(math.isfinite(v) for v in b) or not (b[0] <= b[1]):
+                    raise WalkParameterError(
+                        f"{name} must be None or a pair (lower, upper) of finite numbers with "
+                        f"lower <= upper [m], got {b!r}"
+                    )
+                object.__setattr__(self, name, (float(b[0]), float(b[1])))
+        if self.step_width_bounds is not None and self.step_width_bounds[0] < 0.0:
+            raise WalkParameterError(
+                f"step_width_bounds must have lower >= 0 [m], got {self.step_width_bounds!r}"
+            )
         if not isinstance(self.seed, int):
             raise WalkParameterError(f"seed must be an integer, got {self.seed!r}")
 
@@ -264,6 +280,8 @@ class WalkParameters:
             step_width=self.step_width,
             velocity_policy=policy or self.velocity_policy,
             landing_height=0.0,
+            step_length_bounds=self.step_length_bounds,
+            step_width_bounds=self.step_width_bounds,
         )
 
     def wbc_parameters(self) -> WbcParameters:
@@ -664,7 +682,7 @@ class WalkSimulation:
         self.stopped = False
         self.finished = False
         self.step_records: list[dict[str, Any]] = []
-        self._acc = np.zeros(8)  # sums: com xy², com z², zmp f², zmp raw², n, swing², n_swing, -
+        self._acc = [0.0] * 7  # sums: com xy², com z², zmp f², zmp raw², n, swing², n_swing
         self._margin_min = math.inf
         self._flight_ticks = 0
         self._margin_min_f = math.inf
@@ -882,13 +900,14 @@ class WalkSimulation:
         d = self.data
         t = float(d.time)
         q, v = self.state_map.read(d)
-        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+        if not math.isfinite(float(q.sum()) + float(v.sum())):
             raise _Fall("simulation_unstable: non-finite state")
         self._check_physics()
         com, vcom = self._com(q, v)
         reading = self.sensors.read(d)
         contact = reading.in_contact
-        if contact.any():
+        c_left, c_right = contact.tolist()
+        if c_left or c_right:
             zmp_raw = reading.zmp[:2]
             self._zmp_hold = zmp_raw
         else:  # no foot loaded: the ZMP is undefined; the filter holds its last input
@@ -909,7 +928,7 @@ class WalkSimulation:
             swing_side = 1 - SIDES.index(self.stance)
             early = (
                 p.touchdown_detection
-                and contact[swing_side]
+                and (c_right if swing_side else c_left)
                 and s >= p.touchdown_min_fraction * self.swing.duration
             )
             if t >= self.touchdown_time - 1e-9 or early:
@@ -994,31 +1013,31 @@ class WalkSimulation:
         corners = self._foot_corners()
         self._queries[0] = zmp_raw
         self._queries[1] = zmp_f
-        if contact[0] and contact[1]:
+        if c_left and c_right:
             margin, margin_f = polygon_margins(corners.reshape(8, 2), self._queries).tolist()
-        elif contact[0] or contact[1]:
-            box = corners[0 if contact[0] else 1]  # counter-clockwise (see _corners_local)
+        elif c_left or c_right:
+            box = corners[0 if c_left else 1]  # counter-clockwise (see _corners_local)
             margin, margin_f = rectangle_margins(box, self._queries)
         else:
             margin = margin_f = -math.inf
-        walking = self.phase in (_SINGLE, _DOUBLE)
-        if walking:
+        if self.phase in (_SINGLE, _DOUBLE):
             a = self._acc
-            e = com[:2] - c_ref
-            a[0] += e @ e
-            a[1] += (com[2] - self.z_ref) ** 2
-            ez = zmp_f - p_ref
-            a[2] += ez @ ez
-            ez = zmp_raw - p_ref
-            a[3] += ez @ ez
+            cx, cy, cz = com.tolist()
+            rx, ry = c_ref.tolist()
+            px, py = p_ref.tolist()
+            fx, fy = zmp_f.tolist()
+            zx, zy = zmp_raw.tolist()
+            a[0] += (cx - rx) ** 2 + (cy - ry) ** 2
+            a[1] += (cz - self.z_ref) ** 2
+            a[2] += (fx - px) ** 2 + (fy - py) ** 2
+            a[3] += (zx - px) ** 2 + (zy - py) ** 2
             a[4] += 1
             if swing_pos is not None:
-                sw = d.site_xpos[self._sole_site[SIDES.index(swing_name)]]
-                es = sw - swing_pos
-                a[5] += es @ es
+                es = d.site_xpos[self._sole_site[1 - SIDES.index(self.stance)]] - swing_pos
+                a[5] += float(es @ es)
                 a[6] += 1
         if self.phase >= _START:
-            if contact.any():  # no foot loaded: the ZMP is undefined (counted apart)
+            if c_left or c_right:  # no foot loaded: the ZMP is undefined (counted apart)
                 self._margin_min = min(self._margin_min, margin)
                 self._margin_min_f = min(self._margin_min_f, margin_f)
             else:
