@@ -197,3 +197,24 @@ def test_bad_inputs_raise_typed_errors() -> None:
     t.com_position[0] = np.nan  # in-place edits bypass assignment checks but not the tick's check
     with pytest.raises(WbcInputError, match="targets must be finite"):
         wbc.step(Q_HOME, "left", t)
+
+
+@pytest.mark.parametrize("method", ["pinv", "qp"])
+def test_per_call_double_support_base_equals_parameter(method: str) -> None:
+    """``step(..., base=side)`` is the same controller as ``double_support_base=side``."""
+    rng = np.random.default_rng(5)
+    q = Q_HOME.copy()
+    q[7:] += rng.uniform(-0.03, 0.03, 12)
+    by_param = WholeBodyController(MODEL, VEL, WbcParameters(double_support_base="right"), method=method)
+    per_call = WholeBodyController(MODEL, VEL, WbcParameters(), method=method)
+    by_param.config.update(q)
+    t = perturbed_targets(by_param, rng, 1e-3)
+    ref = by_param.step(q, "double", t)
+    out = per_call.step(q, "double", t, base="right")
+    assert out.base_side == "right" == ref.base_side
+    assert np.abs(out.qdot - ref.qdot).max() <= 1e-9
+    # the right-foot base differs from the default left-foot base (the just-landed foot slides)
+    left = per_call.step(q, "double", t)
+    assert left.base_side == "left"
+    with pytest.raises(WbcInputError, match="base"):
+        per_call.step(q, "double", t, base="middle")

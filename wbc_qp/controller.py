@@ -360,13 +360,19 @@ class WholeBodyController:
         v[9:12] = self.torso_task.world_velocity(cfg.base_rotation, targets.torso_rotation)
         return v
 
-    def step(self, q: np.ndarray, support: str, targets: WbcTargets) -> WbcOutput:
+    def step(
+        self, q: np.ndarray, support: str, targets: WbcTargets, *, base: str | None = None
+    ) -> WbcOutput:
         """One control tick: kinematics, tasks, solve, integrate (4.12).
 
         Args:
             q: measured configuration (nq,) in Pinocchio's convention.
             support: "left", "right" (single support on that foot) or "double".
             targets: references of this tick.
+            base: in double support, the foot taken as the fixed base ("left"/"right"); None uses
+                ``params.double_support_base``. A walk passes the foot that carried the preceding
+                single support, so that the just-landed foot is the one held by the equality.
+                Ignored in single support (the stance foot is the base).
 
         The returned ``q_ref`` is kept as :attr:`previous_reference`, the anchor of the
         ``"reference_rate"`` velocity limit at the next tick; if the caller changes the reference it
@@ -375,7 +381,12 @@ class WholeBodyController:
         parse_support(support)
         p = self.params
         cfg = self.config.update(q)
-        base = p.double_support_base if support == "double" else support
+        if support == "double":
+            base = p.double_support_base if base is None else base
+            if base not in ("left", "right"):
+                raise WbcInputError(f"base must be 'left', 'right' or None, got {base!r}")
+        else:
+            base = support
         j = self.kinematics.compute(base).stacked
         self.last_jacobian = j
         v = self.task_velocities(targets, base)

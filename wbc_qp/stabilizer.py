@@ -176,7 +176,9 @@ class StanceAnkleCompensator:
             raise WbcInputError(f"gain must be in (0, 1], got {gain}")
         self.config, self.gain = config, g
         m = config.model
-        self._joints: dict[str, tuple[int, int]] = {}
+        # Per side: parent joint of the ankle pitch, its placement rotation, and the velocity /
+        # configuration indices of the two ankle joints, cached for the per-tick call.
+        self._joints: dict[str, tuple[int, np.ndarray, int, int, int, int]] = {}
         data = m.createData()
         pin.framesForwardKinematics(m, data, pin.neutral(m))
         for side, fid in config.sole_frame.items():
@@ -191,21 +193,28 @@ class StanceAnkleCompensator:
                 raise WbcInputError(
                     f"{side} sole normal must be the ankle roll joint's z axis for (4.14)"
                 )
-            self._joints[side] = (j5, j6)
+            self._joints[side] = (
+                int(m.parents[j5]),
+                np.array(m.jointPlacements[j5].rotation),
+                int(m.idx_vs[j5]) - 6,
+                int(m.idx_vs[j6]) - 6,
+                int(m.idx_qs[j5]),
+                int(m.idx_qs[j6]),
+            )
 
     def compensation(self, side: str) -> np.ndarray:
         """Increment (12,) [rad] to add to q_ref: nonzero at the ``side`` ankle pitch and roll."""
         cfg = self.config
-        if side not in self._joints:
-            raise WbcInputError(f"side must be 'left' or 'right', got {side!r}")
-        j5, j6 = self._joints[side]
-        m, d = cfg.model, cfg.data
-        parent = d.oMi[m.parents[j5]].rotation @ m.jointPlacements[j5].rotation
+        try:
+            parent_joint, placement, i5, i6, iq5, iq6 = self._joints[side]
+        except KeyError:
+            raise WbcInputError(f"side must be 'left' or 'right', got {side!r}") from None
+        parent = cfg.data.oMi[parent_joint].rotation @ placement
         w = parent[2, :]  # world z seen from the parent frame: parent^T e_z
         a = np.arctan2(w[0], w[2])
         b = -np.arcsin(np.clip(w[1], -1.0, 1.0))
         out = np.zeros(cfg.nj)
-        i5, i6 = m.idx_vs[j5] - 6, m.idx_vs[j6] - 6
-        out[i5] = self.gain * (a - cfg.q[m.idx_qs[j5]])
-        out[i6] = self.gain * (b - cfg.q[m.idx_qs[j6]])
+        q = cfg.q
+        out[i5] = self.gain * (a - q[iq5])
+        out[i6] = self.gain * (b - q[iq6])
         return out
