@@ -9,15 +9,32 @@ One run: stand in ``home``, shift the CoM over the first stance foot in double s
    (optionally with seeded noise) low-passed by :class:`wbc_qp.ZmpLowPass` (4.17);
 2. **replan** (4.3.1.1-4.3.1.2), once per step at its start, from the measured CoM (x, y) and the
    measured stance foot: :func:`lipm_opt.plan_step` (``thesis`` or ``measured`` velocity policy)
-   gives the ZMP, the CoM and the quintic swing trajectory of the step;
-3. **stabilize** (4.10, corrected sign; WALKING_NOTES 1): ``ẋ_c = ẋ_ref + k_x e_xc - k_zx e_zx``;
+   gives the ZMP, the CoM and the quintic swing trajectory of the step; without replanning one
+   plan of all the steps is made at the first step (section 5.1);
+3. **stabilize** (4.10, corrected sign; WALKING_NOTES 1): ``ẋ_c = ẋ_ref + k_x e_xc - k_zx e_zx``,
+   plus (this project, ``com_damping`` k_v, default 20) ``k_v (ẋ_ref - ẋ_c,measured)``;
 4. **whole-body control** (4.12): :class:`wbc_qp.WholeBodyController` by QP or pseudo-inverse,
    ``q_ref = q + q̇ δt`` with δt the gain time (8 ms, a stiffness; WALKING_NOTES 2); CoM z to a
    constant reference (default; WALKING_NOTES 3) or to the height measured at each step start
-   (the thesis' setting, ``constant_height=False``), swing foot to its quintic, torso upright;
+   (the thesis' setting, ``constant_height=False``); swing foot to its quintic (velocity as
+   feed-forward); feet flat and torso upright (4.5, 4.6);
 5. **implementation notes** (4.3.1.5): stance-ankle compensator (4.14) added to q_ref, and the
    swing ankle made compliant around touchdown (its servo gain lowered:
    ``actuator_gainprm[:, 0] = kp``, ``actuator_biasprm[:, 1] = -kp``).
+
+**Two additions of this project** (both can be switched off to run the thesis' controller,
+see :data:`sim.scenarios.THESIS`). (a) With MuJoCo's P position servos, ``kp (q_ref - q) =
+kp δt q̇`` is a torque, not a velocity: the whole-body mode is a spring (kp δt K) with only the
+joint damping, which rings at about 2 Hz. The velocity term ``k_v (ẋ_ref - ẋ_c)`` damps it.
+(b) ``load_feedforward``: the servo offset τ/kp that holds the planned load, the joint torques of
+the LIPM contact wrench (force M (ẍ_ref - g), centre of pressure at the reference ZMP), as the
+``home`` keyframe's ctrl holds gravity; the thesis' servos had no integral action to speak of
+(table A.1: I = 1 against P = 3000). Together they bring the CoM error from about 11 mm to 3 mm
+RMS and keep the measured ZMP off the foot edges.
+
+**Double support.** The base of the stance-fixed kinematics is the foot that carried the single
+support before (the loaded one); the landed foot is held at its touchdown placement by its task.
+With a fixed base foot instead, the unloaded landed foot slid 3 cm per step.
 
 **Phases.** ``settle`` (hold ``home``), ``start`` (double support: a LIPM reference that starts at
 rest and reaches, at the first step's start, the ZMP on the first stance foot and the unstable
@@ -25,7 +42,8 @@ component x_u = x_c + ẋ_c/ω that the first step's plan is bounded for; the Co
 toward the stance foot), then each step: single support (the swing foot follows its quintic) and
 double support (from the planned touchdown, or earlier when the force-torque sensor of the swing
 foot reports contact after ``touchdown_min_fraction`` of the swing), then the stop step
-(:func:`lipm_opt.plan_stop`: the ZMP ends midway between the feet) and a final ``hold``.
+(:func:`lipm_opt.plan_stop`: the last foot lands a normal step ahead and the ZMP ends midway
+between the feet) and a final ``hold``.
 
 **Falls** end the run (never an exception): the base below ``fall_base_height``, a geom other
 than the feet touching the floor, the filtered ZMP outside the support polygon (convex hull of
@@ -36,7 +54,8 @@ Public API::
 
     from sim.walk import WalkParameters, run_walk
     report = run_walk(WalkParameters(steps=10, controller="qp"))
-    report.summary()               # dict with the JSON fields
+    print(report.format())          # readable summary
+    report.summary()                # dict with the JSON fields
 """
 
 from __future__ import annotations
