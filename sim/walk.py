@@ -707,6 +707,7 @@ class WalkSimulation:
         self._margin_min_f = math.inf
         self._walk_start_x: float | None = None
         self._log_every = max(1, round(p.control_rate / p.log_rate))
+        self._contact_check_every = max(1, round(p.control_rate / 200.0))  # every 5 ms
         self._log_init()
         self.wall_time = 0.0
 
@@ -772,23 +773,22 @@ class WalkSimulation:
             f[0] = f[1] = 0.0
         else:
             f[0], f[1] = self._mass * com_acc[0], self._mass * com_acc[1]
-        if support == "double":
-            pl, pr = cfg.sole_position["left"], cfg.sole_position["right"]
-            e = pl[:2] - pr[:2]
-            alpha = min(max(float((zmp_ref - pr[:2]) @ e / (e @ e)), 0.0), 1.0)
-            weights = (("left", alpha), ("right", 1.0 - alpha))
-            p_w = alpha * pl + (1.0 - alpha) * pr
-        else:
-            weights = ((support, 1.0),)
-            p_w = cfg.sole_position[support]
+        if support != "double":
+            # One foot: τ = J_c^T f with J_c the stance-fixed CoM Jacobian (3.19) that the
+            # controller has just evaluated (the wrench F = J_f,b^-T J_c,b^T f is implicit).
+            return (self.wbc.last_jacobian[0:3].T @ f) * self._inv_kp
+        pl, pr = cfg.sole_position["left"], cfg.sole_position["right"]
+        e = pl[:2] - pr[:2]
+        alpha = min(max(float((zmp_ref - pr[:2]) @ e / (e @ e)), 0.0), 1.0)
+        p_w = alpha * pl + (1.0 - alpha) * pr
+        (rx, ry, rz), (fx, fy, fz) = (cfg.com - p_w).tolist(), f.tolist()
         wrench = self._wrench
-        wrench[3:6] = np.cross(cfg.com - p_w, f)
+        wrench[0:3] = f
+        wrench[3:6] = (ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx)
         tau = cfg.com_jacobian[:, 6:].T @ f
-        for side, w in weights:
-            if w <= 0.0:
-                continue
-            wrench[0:3] = f
-            tau -= w * (cfg.frame_jacobian(cfg.sole_frame[side])[:, 6:].T @ wrench)
+        for side, w in (("left", alpha), ("right", 1.0 - alpha)):
+            if w > 0.0:
+                tau -= w * (cfg.frame_jacobian(cfg.sole_frame[side])[:, 6:].T @ wrench)
         return tau * self._inv_kp
 
     def _foot_corners(self) -> np.ndarray:
@@ -921,7 +921,10 @@ class WalkSimulation:
         q, v = self.state_map.read(d)
         if not math.isfinite(float(q.sum()) + float(v.sum())):
             raise _Fall("simulation_unstable: non-finite state")
-        self._check_physics()
+        if d.xpos[self._base_body, 2] < p.fall_base_height:
+            raise _Fall("base_height")
+        if self._ticks % self._contact_check_every == 0:
+            self._check_contacts()
         com, vcom = self._com(q, v)
         reading = self.sensors.read(d)
         contact = reading.in_contact
@@ -1124,10 +1127,9 @@ class WalkSimulation:
         self.phase = _ENDED
         self.finished = True
 
-    def _check_physics(self) -> None:
+    def _check_contacts(self) -> None:
+        """A geom other than the feet touching the floor ends the run (MuJoCo contact list)."""
         d = self.data
-        if d.xpos[self._base_body, 2] < self.params.fall_base_height:
-            raise _Fall("base_height")
         n = d.ncon
         if n:
             geoms = d.contact.geom

@@ -286,7 +286,8 @@ def test_load_offset_single_support_balances_the_base() -> None:
     sim = WalkSimulation(WalkParameters(steps=1))
     q, _ = sim.state_map.read(sim.data)
     q[7:] += np.random.default_rng(5).uniform(-0.1, 0.1, 12)
-    cfg = sim.wbc.config.update(q)
+    sim.wbc.step(q, "left", sim.targets)  # the controller's kinematics at q
+    cfg = sim.wbc.config
     acc = np.array([0.7, -0.4])
     tau = sim._load_offset("left", cfg.com[:2], acc) * sim._kp_joint
     # Reference: the sole wrench from the 6 x 6 base rows of τ = g'(q) - J^T F, with g' the
