@@ -14,12 +14,12 @@ name                          setting                               thesis outco
 
 The thesis rows run the thesis' controller (:data:`THESIS`). The other rows run this project's
 defaults (:class:`sim.walk.WalkParameters`: stabilizer with CoM velocity damping, LIPM load
-feed-forward, constant z_c,ref), with both controllers: ``thesis_rate`` at 150 Hz,
-``long_walk`` 200 steps at the thesis gait, ``fast_walk`` 200 steps at T = 0.7 s, and
-``measured_policy`` with the measured initial velocity (its step length has a gain of about
-55 on the measured x_u, so it needs, and mostly rides, reach bounds), ``tall_walk`` with the CoM
-8 cm higher, knees near straight, where the pseudo-inverse meets the
-singularity and the damped, joint-limited QP does not.
+feed-forward, constant z_c,ref), with both controllers: ``thesis_rate`` at 150 Hz;
+``measured_policy`` with the measured initial velocity (its step length has a gain of about 55 on
+the measured x_u, so it needs, and mostly rides, reach bounds); ``sensor_noise`` with seeded
+Gaussian force-torque noise; ``long_walk`` 200 steps at the thesis gait; ``fast_walk`` 200 steps
+at T = 0.7 s; ``tall_walk`` with the CoM 8 cm higher, knees near straight, where the
+pseudo-inverse meets the singularity and the damped, joint-limited QP does not.
 
 ``--quick`` shortens every scenario (see :func:`scenarios`) so that the table runs in minutes.
 """
@@ -106,6 +106,15 @@ _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]]
             "step_length_bounds": (0.15, 0.25),
             "step_width_bounds": (0.12, 0.18),
         },
+        ("pinv", "qp"),
+    ),
+    (
+        "sensor_noise",
+        "defaults, F/T noise 10 N / 1 N m (seeded)",
+        "-",
+        30,
+        6,
+        {"ft_force_noise": 10.0, "ft_torque_noise": 1.0, "seed": 1},
         ("pinv", "qp"),
     ),
     ("long_walk", "defaults, thesis gait, 200 steps", "-", 200, 20, {}, ("pinv", "qp")),

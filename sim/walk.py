@@ -149,7 +149,9 @@ class WalkParameters:
     Implementation notes (4.3.1.5)
         ``ankle_compensator``, ``compensator_gain`` (4.14); ``landing_ankle_kp`` [N m/rad] of the
         swing ankle from ``landing_lead`` [s] before the planned touchdown to ``landing_lag`` [s]
-        after it; ``touchdown_detection`` with ``touchdown_min_fraction`` of the swing.
+        after it; ``touchdown_detection``: double support starts early when the swing foot's
+        sensed normal force exceeds ``touchdown_force`` [N] after ``touchdown_min_fraction`` of
+        the swing (a threshold well above the sensor noise).
     Start / stop
         ``settle_time`` [s] in ``home``; ``start_duration`` [s] of the double-support CoM shift,
         the last ``start_transfer`` [s] of which moves the ZMP onto the stance foot; ``stop`` (the
@@ -195,6 +197,7 @@ class WalkParameters:
     landing_lag: float = 0.03
     touchdown_detection: bool = True
     touchdown_min_fraction: float = 0.7
+    touchdown_force: float = 50.0
     settle_time: float = 0.3
     start_duration: float = 1.0
     start_transfer: float = 0.3
@@ -242,6 +245,7 @@ class WalkParameters:
         _check("landing_lead", self.landing_lead, 0.0, 1.0, "s")
         _check("landing_lag", self.landing_lag, 0.0, 1.0, "s")
         _check("touchdown_min_fraction", self.touchdown_min_fraction, 0.0, 1.0)
+        _check("touchdown_force", self.touchdown_force, 0.0, 1000.0, "N")
         _check("settle_time", self.settle_time, 0.0, 10.0, "s")
         _check("start_duration", self.start_duration, 0.2, 10.0, "s")
         _check("start_transfer", self.start_transfer, 0.0, self.start_duration, "s", open_low=True)
@@ -950,8 +954,8 @@ class WalkSimulation:
             swing_side = 1 - SIDES.index(self.stance)
             early = (
                 p.touchdown_detection
-                and (c_right if swing_side else c_left)
                 and s >= p.touchdown_min_fraction * self.swing.duration
+                and float(reading.normal_force[swing_side]) > p.touchdown_force
             )
             if t >= self.touchdown_time - 1e-9 or early:
                 self._begin_double(t)

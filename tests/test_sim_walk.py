@@ -157,10 +157,21 @@ def test_cli_bad_input_is_reported() -> None:
     assert sim_main(["walk", "--steps", "1", "--double-support-ratio", "1.5"]) == 2
 
 
-def test_thesis_control_rate() -> None:
-    sim = WalkSimulation(WalkParameters(steps=2, controller="pinv", control_rate=150.0, **FAST))
+def test_thesis_control_rate_with_sensor_noise() -> None:
+    params = WalkParameters(
+        steps=2,
+        controller="pinv",
+        control_rate=150.0,
+        ft_force_noise=10.0,
+        ft_torque_noise=1.0,
+        seed=7,
+        **FAST,
+    )
+    sim = WalkSimulation(params)
     rep = sim.run()
-    assert not rep.fell and rep.steps_completed == 2
+    assert not rep.fell and rep.steps_completed == 2 and rep.stopped
+    # Touchdown from the planned time (noise does not fake an early contact): 0.9 s into a step.
+    assert all(abs(r["touchdown"] - params.swing_duration) < 0.05 for r in rep.steps)
     # Ticks at 150 Hz on the 1 ms physics (accumulated, not rounded to 7 ms).
     assert rep.metrics["ticks"] == pytest.approx(rep.sim_time * 150.0, abs=2)
 
