@@ -118,8 +118,12 @@ class WalkParameterError(ValueError):
 def _check(
     name: str, value: float, low: float, high: float, unit: str = "", *, open_low: bool = False
 ) -> None:
-    ok = math.isfinite(value) and (value > low if open_low else value >= low) and value <= high
-    if not ok:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        x = math.nan
+    ok = math.isfinite(x) and (x > low if open_low else x >= low) and x <= high
+    if not ok or isinstance(value, bool):
         lb = "(" if open_low else "["
         u = f" {unit}" if unit else ""
         raise WalkParameterError(
@@ -137,15 +141,21 @@ class WalkParameters:
         shift [m] (the foot advances d_ss + Δx per step); ``step_width`` desired |Δy| [m] (near the
         hip spacing, 0.15 m here); ``swing_height`` h_sw [m] (table 4.4); ``first_stance`` side;
         ``velocity_policy`` ``"thesis"`` (4.15, offsets derived from the desired step) or
-        ``"measured"``; ``n_preview`` planned steps.
+        ``"measured"``; ``n_preview`` planned steps; ``step_length_bounds``,
+        ``step_width_bounds`` optional (lower, upper) reach bounds on Δx, |Δy| [m] (the planner
+        takes the nearest bound when the bounded step lies outside).
     Control
-        ``controller`` ``"qp"`` | ``"pinv"``; ``qp_solver`` (qpsolvers name); ``stabilizer``;
+        ``controller`` ``"qp"`` | ``"pinv"``; ``qp_solver`` (qpsolvers name); ``qp_damping`` μ of
+        the QP's ``μ |q̇|²`` (regularises near-singular postures); ``zmp_constraint`` (QP: LIPM
+        ZMP inside the support polygon); ``stabilizer`` (False: the CoM by the WBC's P law, 4.8);
         ``replan`` (False: one plan of all steps at the first step, section 5.1);
-        ``constant_height`` (True: z_c,ref = CoM height in ``home``; False: reset to the measured
-        height at every step start, the thesis' 30-step setting, which ratchets);
-        ``control_rate`` [Hz]; ``gain_time`` δt of (4.12) [s]; ``zmp_cutoff`` of (4.17) [Hz];
-        ``k_x``, ``k_y``, ``k_zx``, ``k_zy`` [1/s] (table 4.6, corrected sign); ``zmp_constraint``
-        (QP: LIPM ZMP in the support polygon).
+        ``constant_height`` (True: z_c,ref = CoM height in ``home`` plus ``com_height_offset``
+        [m], reached during the start; False: reset to the measured height at every step start,
+        the thesis' 30-step setting, which ratchets); ``control_rate`` [Hz]; ``gain_time`` δt of
+        (4.12) [s]; ``zmp_cutoff`` of (4.17) [Hz]; ``k_x``, ``k_y``, ``k_zx``, ``k_zy`` [1/s]
+        (table 4.6, corrected sign); ``com_damping`` k_v [-] of the added CoM velocity term;
+        ``load_feedforward`` ``"lipm"`` (servo offset for the LIPM contact wrench), ``"gravity"``
+        (static gravity only) or ``"none"`` (the thesis' plain q + δq).
     Implementation notes (4.3.1.5)
         ``ankle_compensator``, ``compensator_gain`` (4.14); ``landing_ankle_kp`` [N m/rad] of the
         swing ankle from ``landing_lead`` [s] before the planned touchdown to ``landing_lag`` [s]
@@ -155,7 +165,8 @@ class WalkParameters:
     Start / stop
         ``settle_time`` [s] in ``home``; ``start_duration`` [s] of the double-support CoM shift,
         the last ``start_transfer`` [s] of which moves the ZMP onto the stance foot; ``stop`` (the
-        stop step and ``hold_time`` [s] standing afterwards); ``stop_policy``.
+        stop step and ``hold_time`` [s] standing afterwards); ``stop_policy``;
+        ``stop_step_length`` [m] forward landing of the stop step (default d_ss + Δx).
     Sensing and falls
         ``ft_force_noise`` [N], ``ft_torque_noise`` [N m] (Gaussian, ``seed``);
         ``fall_base_height`` [m]; ``zmp_grace_time`` [s]; ``log_rate`` [Hz] of the recorded series.
@@ -287,8 +298,12 @@ class WalkParameters:
             raise WalkParameterError(
                 f"step_width_bounds must have lower >= 0 [m], got {self.step_width_bounds!r}"
             )
-        if not isinstance(self.seed, int):
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
             raise WalkParameterError(f"seed must be an integer, got {self.seed!r}")
+        try:
+            self.wbc_parameters()
+        except ValueError as exc:  # e.g. gain_time: K δt < 2 for every WBC gain K
+            raise WalkParameterError(str(exc)) from exc
 
     def gait(self, com_height: float, policy: str | None = None) -> GaitParameters:
         """The planner's gait for a LIPM of height ``com_height`` [m] (landing on z = 0)."""

@@ -212,6 +212,9 @@ def test_landing_ankle_compliance() -> None:
         ({"qp_solver": "no_such_solver"}, "qp_solver"),
         ({"swing_height": float("nan")}, "swing_height"),
         ({"load_feedforward": "full"}, "load_feedforward"),
+        ({"gain_time": 0.02}, "gain_time"),
+        ({"period": "slow"}, "period"),
+        ({"step_length_bounds": (0.3, 0.1)}, "step_length_bounds"),
     ],
 )
 def test_parameters_rejected(kwargs: dict[str, object], name: str) -> None:
