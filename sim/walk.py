@@ -710,6 +710,7 @@ class WalkSimulation:
         self.t_first_step = p.settle_time + p.start_duration
         self.end_time = math.inf
         self._next_tick = 0.0
+        self._tick_count = 0
         self._ticks = 0
         self._tick_ns = np.zeros(self._expected_ticks() + 16, dtype=np.int64)
         self._zmp_outside_since: float | None = None
@@ -814,11 +815,16 @@ class WalkSimulation:
         """World xy of the bottom corners of both foot boxes, (2, 4, 2)."""
         d = self.data
         r = d.geom_xmat[self._foot_geom].reshape(2, 3, 3)
-        w = (
-            np.matmul(self._corners_local, r.transpose(0, 2, 1))
-            + d.geom_xpos[self._foot_geom][:, None, :]
-        )
+        pos = d.geom_xpos[self._foot_geom][:, None, :]
+        w = np.matmul(self._corners_local, r.transpose(0, 2, 1)) + pos
         return w[:, :, :2]
+
+    def _one_foot_corners(self, i: int) -> np.ndarray:
+        """World xy of the bottom corners of foot box ``i`` (0 left, 1 right), (4, 2)."""
+        d = self.data
+        g = self._foot_geom[i]
+        r = d.geom_xmat[g].reshape(3, 3)
+        return self._corners_local[i] @ r[:2].T + d.geom_xpos[g, :2]
 
     # ------------------------------------------------------------------ phases
     def _begin_start(self, com: np.ndarray) -> None:
@@ -1051,13 +1057,13 @@ class WalkSimulation:
         d.ctrl[:] = self.state_map.ctrl_from_joints(q_ref)
 
         # --- measurements of the run and fall checks
-        corners = self._foot_corners()
         self._queries[0] = zmp_raw
         self._queries[1] = zmp_f
         if c_left and c_right:
-            margin, margin_f = polygon_margins(corners.reshape(8, 2), self._queries).tolist()
+            corners = self._foot_corners().reshape(8, 2)
+            margin, margin_f = polygon_margins(corners, self._queries).tolist()
         elif c_left or c_right:
-            box = corners[0 if c_left else 1]  # counter-clockwise (see _corners_local)
+            box = self._one_foot_corners(0 if c_left else 1)  # see _corners_local for the order
             margin, margin_f = rectangle_margins(box, self._queries)
         else:
             margin = margin_f = -math.inf
@@ -1160,6 +1166,21 @@ class WalkSimulation:
                 raise _Fall(f"link_contact: {other[0] if other else names[0]}")
 
     # ------------------------------------------------------------------ loop
+    def _timed_tick(self) -> None:
+        """One control tick, timed; schedules the next one (tick k is due at k / rate)."""
+        i = self._ticks
+        t0 = time.perf_counter_ns()
+        self._tick()
+        if i < self._tick_ns.shape[0]:
+            self._tick_ns[i] = time.perf_counter_ns() - t0
+        self._tick_count += 1
+        self._next_tick = self._tick_count / self.params.control_rate
+
+    def _fall(self, exc: _Fall) -> None:
+        self.fell = True
+        self.fall_time = float(self.data.time)
+        self.fall_cause = str(exc)
+
     def step(self) -> bool:
         """One physics step, with a control tick when one is due; False once the run has ended.
 
@@ -1172,21 +1193,29 @@ class WalkSimulation:
             return False
         try:
             if d.time >= self._next_tick - 1e-9:
-                t0 = time.perf_counter_ns()
-                i = self._ticks
-                self._tick()
-                if i < self._tick_ns.shape[0]:
-                    self._tick_ns[i] = time.perf_counter_ns() - t0
-                self._next_tick += 1.0 / self.params.control_rate
+                self._timed_tick()
                 if self.finished:
                     return False
             mujoco.mj_step(self.model, d)
         except _Fall as exc:
-            self.fell = True
-            self.fall_time = float(d.time)
-            self.fall_cause = str(exc)
+            self._fall(exc)
             return False
         return True
+
+    def _run_loop(self) -> None:
+        """:meth:`step` until the end, without the per-step bookkeeping (the plain run)."""
+        m, d = self.model, self.data
+        mj_step = mujoco.mj_step
+        tick = self._timed_tick
+        try:
+            while not self.finished:
+                if d.time >= self._next_tick - 1e-9:
+                    tick()
+                    if self.finished:
+                        break
+                mj_step(m, d)
+        except _Fall as exc:
+            self._fall(exc)
 
     def run(self, viewer: bool = False, video: str | None = None) -> WalkReport:
         """Run to the end (or the fall); optionally in the viewer or recording ``video``."""
@@ -1206,10 +1235,8 @@ class WalkSimulation:
                 for _ in range(500):  # show the end (the stance or the fall)
                     self.step()
                     rec.capture(self.data)
-        else:
-            step = self.step
-            while step():
-                pass
+        elif not (self.finished or self.fell):
+            self._run_loop()
         self.wall_time = time.perf_counter() - start
         return self.report()
 
