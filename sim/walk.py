@@ -146,8 +146,11 @@ class WalkParameters:
         takes the nearest bound when the bounded step lies outside).
     Control
         ``controller`` ``"qp"`` | ``"pinv"``; ``qp_solver`` (qpsolvers name); ``qp_damping`` μ of
-        the QP's ``μ |q̇|²`` (regularises near-singular postures); ``zmp_constraint`` (QP: LIPM
-        ZMP inside the support polygon); ``stabilizer`` (False: the CoM by the WBC's P law, 4.8);
+        the QP's ``μ |q̇|²`` (regularises near-singular postures); ``zmp_constraint`` (QP: the
+        LIPM ZMP predicted from the one-tick change of the CoM velocity inside the support
+        polygon, :class:`wbc_qp.ZmpConstraint`; a hard constraint that, at 1 ms, leaves the
+        stabilizer's CoM command little room: off by default, a 4-step walk with it fell in
+        step 2); ``stabilizer`` (False: the CoM by the WBC's P law, 4.8);
         ``replan`` (False: one plan of all steps at the first step, section 5.1);
         ``constant_height`` (True: z_c,ref = CoM height in ``home`` plus ``com_height_offset``
         [m], reached during the start; False: reset to the measured height at every step start,
