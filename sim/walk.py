@@ -636,6 +636,7 @@ class WalkSimulation:
         # The base foot of the double support is the foot that carried the single support
         # before it (the loaded one); the landed foot is held by its task (see _begin_double).
         self._wbc_params = {s: replace(self.wbc.params, double_support_base=s) for s in SIDES}
+        self.wbc.params = self._wbc_params[p.first_stance]  # start: the CoM goes over it
         # Geoms: the feet (for the support polygon and the allowed contacts).
         self._foot_geom = np.array(
             [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s}_foot") for s in SIDES], dtype=np.intp
