@@ -89,7 +89,7 @@ _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]]
     (
         "thesis_rate",
         "defaults at the thesis' 150 Hz control rate",
-        "(30 steps at 150 Hz)",
+        "its 30 steps ran at 150 Hz",
         30,
         6,
         {"control_rate": 150.0},
@@ -117,10 +117,10 @@ _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]]
         {"ft_force_noise": 10.0, "ft_torque_noise": 1.0, "seed": 1},
         ("pinv", "qp"),
     ),
-    ("long_walk", "defaults, thesis gait, 200 steps", "-", 200, 20, {}, ("pinv", "qp")),
+    ("long_walk", "defaults, thesis gait", "-", 200, 20, {}, ("pinv", "qp")),
     (
         "fast_walk",
-        "defaults, T = 0.7 s, r = 0.15, 200 steps",
+        "defaults, T = 0.7 s, r = 0.15",
         "-",
         200,
         20,
