@@ -64,7 +64,7 @@ import argparse
 import json
 import math
 import time
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -635,8 +635,8 @@ class WalkSimulation:
         self.compensator = StanceAnkleCompensator(self.wbc.config, p.compensator_gain)
         # The base foot of the double support is the foot that carried the single support
         # before it (the loaded one); the landed foot is held by its task (see _begin_double).
-        self._wbc_params = {s: replace(self.wbc.params, double_support_base=s) for s in SIDES}
-        self.wbc.params = self._wbc_params[p.first_stance]  # start: the CoM goes over it
+        # Before the first step: the first stance foot, which the CoM shifts over.
+        self._ds_base = p.first_stance
         # Geoms: the feet (for the support polygon and the allowed contacts).
         self._foot_geom = np.array(
             [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s}_foot") for s in SIDES], dtype=np.intp
@@ -933,7 +933,7 @@ class WalkSimulation:
 
     def _begin_double(self, t: float) -> None:
         d = self.data
-        self.wbc.params = self._wbc_params[self.stance]
+        self._ds_base = self.stance
         for i, s in enumerate(SIDES):
             self._feet_hold[s] = d.site_xpos[self._sole_site[i]].copy()
             self._feet_hold[s][2] = 0.0
@@ -1042,9 +1042,12 @@ class WalkSimulation:
 
         # --- whole-body control (4.12) and the stance-ankle compensator (4.14)
         try:
-            out = self.wbc.step(q, support, tg)
+            out = self.wbc.step(q, support, tg, base=self._ds_base)
         except Exception as exc:  # singular Jacobian, QP failure without fallback, bad targets
             raise _Fall(f"controller_error: {type(exc).__name__}: {exc}") from exc
+        # The offsets below are servo biases (load torque / kp, ankle correction), not motion of
+        # the reference: the controller keeps its own q + q̇ δt as the anchor of its
+        # reference-rate limit (wbc_qp.WholeBodyController.previous_reference).
         q_ref = out.q_ref
         if p.load_feedforward != "none":
             acc = c_acc if p.load_feedforward == "lipm" else None
