@@ -1,0 +1,564 @@
+"""Push recovery: a force on the base during a walk, and ``python -m sim push`` (beyond the thesis).
+
+The thesis' future work asks for disturbances. This module drives a
+:class:`sim.walk.WalkSimulation` physics step by physics step through its public API and applies
+an external force on the ``base`` body (``data.xfrc_applied[base, :3]``, world frame, N, at the
+body's frame origin) for a duration (default 0.1 s, a whole number of physics steps) starting at a
+chosen fraction of the single support of a chosen step (default: the middle of the single support
+of step 3 of a 6-step walk). The walk keeps running until it ends or falls; the push is survived
+when the walk did not fall and completed every step (and its stop step, when it has one).
+
+Three modes:
+
+* one push (:func:`run_push`, ``--force N``);
+* a bisection (:func:`search_max_force`, ``--search``) for the largest force the walk survives,
+  on multiples of a resolution (default 25 N) in [0, ``max_force``] (default 400 N); it runs 0 N
+  and ``max_force`` first, then halves the interval, so at most ``ceil(log2(max/res)) + 2`` walks;
+  it assumes survival is monotone in the force and records every walk it ran;
+* the grid (:func:`run_grid`, ``--grid``): the search for {pinv, qp} × {thesis, measured velocity
+  policy} × {+x, +y}, one cell per worker process (tqdm progress bar).
+
+The measured velocity policy runs with the reach bounds of the ``measured_policy`` scenario of
+:mod:`sim.scenarios` (its step length has a large gain on the measured x_u). A prototype with the
+pseudo-inverse and the thesis policy survived 150 N and fell at 200 N (0.1 s, mid single support,
+WALKING_NOTES).
+
+Public API::
+
+    from sim.push import Push, run_push, search_max_force
+    from sim.walk import WalkParameters
+    result = run_push(WalkParameters(steps=6, controller="pinv"), Push(force=150.0, direction="y"))
+    result.survived, result.fall_cause, result.impulse   # bool, str | None, N s
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field, replace
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from sim.walk import PHASES, WalkParameters, WalkReport, WalkSimulation
+
+__all__ = [
+    "DIRECTIONS",
+    "Push",
+    "PushError",
+    "PushResult",
+    "PushSimulation",
+    "SearchResult",
+    "format_table",
+    "grid_cells",
+    "push_parameters",
+    "run_grid",
+    "run_push",
+    "search_max_force",
+]
+
+#: Unit vectors of the push directions (world frame: x forward, y left).
+DIRECTIONS: dict[str, tuple[float, float, float]] = {
+    "x": (1.0, 0.0, 0.0),
+    "-x": (-1.0, 0.0, 0.0),
+    "y": (0.0, 1.0, 0.0),
+    "-y": (0.0, -1.0, 0.0),
+}
+_SINGLE = PHASES.index("single")
+#: Largest force accepted [N] (about 17 times the robot's weight).
+MAX_FORCE = 10000.0
+
+
+class PushError(ValueError):
+    """A push or search parameter is out of its allowed range; the message names it and the range."""
+
+
+def _number(
+    name: str, value: object, low: float, high: float, unit: str, *, open_low: bool = False
+) -> float:
+    ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+    x = float(value) if ok else math.nan  # type: ignore[arg-type]
+    if not (math.isfinite(x) and (x > low if open_low else x >= low) and x <= high):
+        lb = "(" if open_low else "["
+        raise PushError(
+            f"{name} must be a finite number in {lb}{low:g}, {high:g}] {unit}, got {value!r}"
+        )
+    return x
+
+
+@dataclass(frozen=True)
+class Push:
+    """One push on the base body.
+
+    ``force`` magnitude [N] in [0, 10000]; ``direction`` one of :data:`DIRECTIONS`; ``duration``
+    [s] in (0, 1] (rounded to whole physics steps, at least one); ``step`` the walking step it
+    falls in, 1-based (step K is ``WalkReport.steps[K - 1]``), in [1, steps of the walk];
+    ``phase`` the fraction of that step's planned single support at which it starts, in [0, 1).
+    """
+
+    force: float
+    direction: str = "x"
+    duration: float = 0.1
+    step: int = 3
+    phase: float = 0.5
+
+    def __post_init__(self) -> None:
+        _number("force", self.force, 0.0, MAX_FORCE, "N")
+        if self.direction not in DIRECTIONS:
+            raise PushError(f"direction must be one of {sorted(DIRECTIONS)}, got {self.direction!r}")
+        _number("duration", self.duration, 0.0, 1.0, "s", open_low=True)
+        if not isinstance(self.step, int | np.integer) or isinstance(self.step, bool) or self.step < 1:
+            raise PushError(f"step must be an integer >= 1 (1 = first step), got {self.step!r}")
+        x = _number("phase", self.phase, 0.0, 1.0, "(fraction of the single support)")
+        if x >= 1.0:
+            raise PushError(f"phase must be in [0, 1) (fraction of the single support), got {x!r}")
+
+    @property
+    def vector(self) -> np.ndarray:
+        """The force in the world frame [N], shape (3,)."""
+        return float(self.force) * np.asarray(DIRECTIONS[self.direction])
+
+
+@dataclass
+class PushResult:
+    """Outcome of a pushed walk: the push as applied and the walk's outcome (SI units)."""
+
+    push: Push
+    survived: bool
+    applied: bool
+    push_start: float | None
+    push_end: float | None
+    impulse: float
+    report: WalkReport
+
+    def summary(self) -> dict[str, Any]:
+        """The JSON fields; ``walk`` holds the walk's :meth:`~sim.walk.WalkReport.summary`."""
+        r = self.report
+        walk = r.summary()
+        walk.pop("step_records", None)
+        return {
+            "force": float(self.push.force),
+            "direction": self.push.direction,
+            "force_vector": self.push.vector.tolist(),
+            "duration": float(self.push.duration),
+            "step": int(self.push.step),
+            "phase": float(self.push.phase),
+            "applied": self.applied,
+            "push_start": self.push_start,
+            "push_end": self.push_end,
+            "impulse": self.impulse,
+            "survived": self.survived,
+            "fell": r.fell,
+            "fall_time": r.fall_time,
+            "fall_cause": r.fall_cause,
+            "steps_completed": r.steps_completed,
+            "steps_requested": r.params.steps,
+            "controller": r.params.controller,
+            "velocity_policy": r.params.velocity_policy,
+            "walk": walk,
+        }
+
+
+class PushSimulation:
+    """A :class:`~sim.walk.WalkSimulation` with one push on its base body.
+
+    :meth:`step` sets ``data.xfrc_applied`` of the base for the physics steps of the push window,
+    then advances the walk by one physics step (:meth:`WalkSimulation.step`).
+    """
+
+    def __init__(self, params: WalkParameters, push: Push, model: mujoco.MjModel | None = None) -> None:
+        if push.step > params.steps:
+            raise PushError(f"step must be in [1, {params.steps}] (the walk's steps), got {push.step}")
+        self.push = push
+        self.walk = WalkSimulation(params, model)
+        m = self.walk.model
+        self.base_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
+        self.dt = float(m.opt.timestep)
+        #: Physics steps the force is applied for.
+        self.n_push = max(1, round(push.duration / self.dt))
+        self._force = push.vector
+        self.push_start: float | None = None
+        self.push_end: float | None = None
+        self._t_push: float | None = None
+        self._applied = 0
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.walk.data
+
+    def step(self) -> bool:
+        """One physics step (with the push when due); False once the walk has ended."""
+        w, d = self.walk, self.data
+        if self._t_push is None and w.phase == _SINGLE and w.step_index == self.push.step - 1:
+            self._t_push = w.step_t0 + self.push.phase * (w.touchdown_time - w.step_t0)
+        on = self._t_push is not None and self._applied < self.n_push and d.time >= self._t_push - 1e-9
+        if on:
+            if self._applied == 0:
+                self.push_start = float(d.time)
+            d.xfrc_applied[self.base_id, :3] = self._force
+        alive = w.step()
+        if on:
+            d.xfrc_applied[self.base_id, :3] = 0.0
+            self._applied += 1
+            self.push_end = float(d.time)
+        return alive
+
+    def run(self) -> PushResult:
+        """Run the walk to its end (or its fall) and return the outcome."""
+        start = time.perf_counter()
+        while self.step():
+            pass
+        self.walk.wall_time = time.perf_counter() - start
+        return self.result()
+
+    def result(self) -> PushResult:
+        """The outcome so far."""
+        r = self.walk.report()
+        p = r.params
+        survived = (not r.fell) and r.steps_completed == p.steps and (r.stopped or not p.stop)
+        return PushResult(
+            push=self.push,
+            survived=bool(survived and self._applied == self.n_push),
+            applied=self._applied == self.n_push,
+            push_start=self.push_start,
+            push_end=self.push_end,
+            impulse=float(self.push.force) * self._applied * self.dt,
+            report=r,
+        )
+
+
+def run_push(params: WalkParameters, push: Push) -> PushResult:
+    """One pushed walk (see :class:`PushSimulation`)."""
+    return PushSimulation(params, push).run()
+
+
+# ------------------------------------------------------------------------------------- search
+@dataclass
+class SearchResult:
+    """Bisection outcome: the largest survived force found and every walk run [N]."""
+
+    controller: str
+    velocity_policy: str
+    direction: str
+    max_survived: float | None
+    min_fallen: float | None
+    resolution: float
+    max_force: float
+    trials: list[dict[str, Any]] = field(default_factory=list)
+    wall_time: float = 0.0
+
+    def summary(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def push_parameters(
+    controller: str = "qp", velocity_policy: str = "thesis", steps: int = 6, **overrides: Any
+) -> WalkParameters:
+    """The walk of the benchmark: defaults, ``steps`` steps; the measured policy with reach bounds."""
+    kw: dict[str, Any] = {"steps": steps, "controller": controller, "velocity_policy": velocity_policy}
+    if velocity_policy == "measured":
+        from sim.scenarios import scenarios
+
+        ref = next(s.params for s in scenarios() if s.name == "measured_policy")
+        kw.update(step_length_bounds=ref.step_length_bounds, step_width_bounds=ref.step_width_bounds)
+    kw.update(overrides)
+    return WalkParameters(**kw)
+
+
+def _trial(res: PushResult) -> dict[str, Any]:
+    r = res.report
+    return {
+        "force": float(res.push.force),
+        "survived": res.survived,
+        "fall_time": r.fall_time,
+        "fall_cause": r.fall_cause,
+        "steps_completed": r.steps_completed,
+        "impulse": res.impulse,
+    }
+
+
+def search_max_force(
+    params: WalkParameters,
+    push: Push,
+    max_force: float = 400.0,
+    resolution: float = 25.0,
+) -> SearchResult:
+    """Largest multiple of ``resolution`` in [0, ``max_force``] [N] the walk survives (bisection).
+
+    ``push`` gives the direction, duration, step and phase (its force is ignored). Runs 0 N (the
+    unpushed walk must survive, else ``max_survived`` is None) and ``max_force`` (if survived,
+    ``min_fallen`` is None), then bisects until the bracket is one resolution wide.
+    """
+    _number("max_force", max_force, 0.0, MAX_FORCE, "N", open_low=True)
+    _number("resolution", resolution, 0.0, max_force, "N", open_low=True)
+    if push.step > params.steps:
+        raise PushError(f"step must be in [1, {params.steps}] (the walk's steps), got {push.step}")
+    start = time.perf_counter()
+    out = SearchResult(
+        params.controller, params.velocity_policy, push.direction, None, None, resolution, max_force
+    )
+
+    def trial(force: float) -> bool:
+        res = run_push(params, replace(push, force=force))
+        out.trials.append(_trial(res))
+        return res.survived
+
+    n = math.ceil(max_force / resolution)  # grid index of max_force (top clipped to max_force)
+    lo, hi = 0, n
+    if not trial(0.0):
+        out.min_fallen = 0.0
+    elif trial(min(hi * resolution, max_force)):
+        out.max_survived = float(max_force)
+    else:
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if trial(mid * resolution):
+                lo = mid
+            else:
+                hi = mid
+        out.max_survived = lo * resolution
+        out.min_fallen = min(hi * resolution, max_force)
+    out.wall_time = time.perf_counter() - start
+    return out
+
+
+# --------------------------------------------------------------------------------------- grid
+def grid_cells() -> list[tuple[str, str, str]]:
+    """(controller, velocity policy, direction) of the grid, in table order."""
+    return [(c, v, d) for c in ("pinv", "qp") for v in ("thesis", "measured") for d in ("x", "y")]
+
+
+def _grid_job(cell: tuple[str, str, str], cfg: dict[str, Any]) -> dict[str, Any]:
+    controller, policy, direction = cell
+    params = push_parameters(controller, policy, cfg["steps"])
+    push = Push(0.0, direction, cfg["duration"], cfg["step"], cfg["phase"])
+    return search_max_force(params, push, cfg["max_force"], cfg["resolution"]).summary()
+
+
+def _worker_init() -> None:
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
+def run_grid(
+    cfg: dict[str, Any],
+    workers: int = 2,
+    progress: bool = True,
+    cells: list[tuple[str, str, str]] | None = None,
+) -> tuple[list[dict[str, Any]], float]:
+    """The search of every grid cell in ``workers`` processes; (results in cell order, wall [s]).
+
+    ``cfg`` holds ``steps``, ``step``, ``phase``, ``duration`` [s], ``max_force``, ``resolution`` [N].
+    """
+    from tqdm import tqdm
+
+    cells = cells or grid_cells()
+    start = time.perf_counter()
+    results: list[dict[str, Any] | None] = [None] * len(cells)
+    with (
+        tqdm(total=len(cells), unit="search", disable=not progress, desc="push grid") as bar,
+        ProcessPoolExecutor(
+            max_workers=workers, mp_context=get_context("spawn"), initializer=_worker_init
+        ) as pool,
+    ):
+        futures = {pool.submit(_grid_job, c, cfg): i for i, c in enumerate(cells)}
+        for fut in as_completed(futures):
+            i = futures[fut]
+            results[i] = fut.result()
+            bar.update(1)
+            bar.set_postfix_str("/".join(cells[i]) + " done")
+    return [r for r in results if r is not None], time.perf_counter() - start
+
+
+# ---------------------------------------------------------------------------------------- CLI
+def _outcome(fell: bool, fall_time: float | None, cause: str | None) -> str:
+    if not fell:
+        return "survived"
+    return f"fell at {fall_time:.2f} s ({(cause or '?').split(':')[0]})"
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    """Markdown table of single pushes (``PushResult.summary``) or searches (``SearchResult``)."""
+    if rows and "max_survived" in rows[0]:
+        head = (
+            "| controller | velocity policy | direction | largest survived [N] | smallest fallen [N] "
+            "| fall at smallest fallen | walks |"
+        )
+        lines = [head, "|" + "---|" * 7]
+        for r in rows:
+            ms = "-" if r["max_survived"] is None else f"{r['max_survived']:.0f}"
+            mf = f"> {r['max_force']:.0f}" if r["min_fallen"] is None else f"{r['min_fallen']:.0f}"
+            fall = "-"
+            if r["min_fallen"] is not None:
+                t = next(t for t in r["trials"] if t["force"] == r["min_fallen"] and not t["survived"])
+                fall = _outcome(True, t["fall_time"], t["fall_cause"])
+            lines.append(
+                f"| {r['controller']} | {r['velocity_policy']} | +{r['direction']} | {ms} | {mf} "
+                f"| {fall} | {len(r['trials'])} |"
+            )
+        return "\n".join(lines)
+    head = (
+        "| controller | velocity policy | direction | force [N] | duration [s] | impulse [N s] "
+        "| step | outcome | steps |"
+    )
+    lines = [head, "|" + "---|" * 9]
+    for r in rows:
+        lines.append(
+            f"| {r['controller']} | {r['velocity_policy']} | {r['direction']} | {r['force']:.0f} "
+            f"| {r['duration']:g} | {r['impulse']:.2f} | {r['step']} "
+            f"| {_outcome(r['fell'], r['fall_time'], r['fall_cause'])} "
+            f"| {r['steps_completed']} / {r['steps_requested']} |"
+        )
+    return "\n".join(lines)
+
+
+def _write(path: str, payload: dict[str, Any]) -> None:
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(payload, indent=1))
+    print(f"json: {out}")
+
+
+def _command(args: argparse.Namespace) -> str:
+    """The command line of ``args`` (options that differ from the defaults)."""
+    words = ["python -m sim push"]
+    for flag in ("grid", "search", "quick"):
+        if getattr(args, flag):
+            words.append(f"--{flag}")
+    for name in ("controller", "velocity_policy", "direction", "force", "duration", "step", "phase",
+                 "steps", "max_force", "resolution", "workers"):  # fmt: skip
+        value = getattr(args, name)
+        if value is not None and value != _DEFAULTS.get(name):
+            words.append(f"--{name.replace('_', '-')} {value}")
+    return " ".join(words)
+
+
+def main(args: argparse.Namespace) -> int:
+    """``python -m sim push``: 0 done (a single push: survived), 1 a single push fell, 2 bad input."""
+    quick = args.quick
+    steps = args.steps if args.steps is not None else (4 if quick else 6)
+    step = args.step if args.step is not None else (2 if quick else 3)
+    resolution = args.resolution if args.resolution is not None else (50.0 if quick else 25.0)
+    cfg = {
+        "steps": steps,
+        "step": step,
+        "phase": args.phase,
+        "duration": args.duration,
+        "max_force": args.max_force,
+        "resolution": resolution,
+    }
+    meta = {"command": _command(args), "quick": quick, **cfg}
+    meta["machine"] = {"platform": platform.platform(), "cpus": os.cpu_count()}
+    try:
+        push = Push(args.force, args.direction, args.duration, step, args.phase)
+        params = push_parameters(args.controller, args.velocity_policy, steps)
+        if push.step > steps:
+            raise PushError(f"--step must be in [1, {steps}] (the walk's steps), got {push.step}")
+        if args.grid or args.search:
+            _number("--max-force", args.max_force, 0.0, MAX_FORCE, "N", open_low=True)
+            _number("--resolution", resolution, 0.0, args.max_force, "N", open_low=True)
+    except ValueError as exc:  # PushError, WalkParameterError
+        print(f"error: {exc}")
+        return 2
+    if args.grid:
+        results, wall = run_grid(cfg, workers=args.workers, progress=not args.no_progress)
+        table = format_table(results)
+        print(table)
+        print(
+            f"\n{len(results)} searches in {wall:.0f} s wall time with {args.workers} worker process(es)"
+        )
+        _write(args.json, {**meta, "mode": "grid", "workers": args.workers, "wall_time": wall,
+                           "table": table, "results": results})  # fmt: skip
+        return 0
+    if args.search:
+        res = search_max_force(params, push, args.max_force, resolution).summary()
+        table = format_table([res])
+        print(table)
+        print(f"\n{len(res['trials'])} walks in {res['wall_time']:.0f} s")
+        _write(args.json, {**meta, "mode": "search", "table": table, "results": [res]})
+        return 0
+    one = run_push(params, push).summary()
+    table = format_table([one])
+    print(table)
+    _write(args.json, {**meta, "mode": "single", "table": table, "results": [one]})
+    return 0 if one["survived"] else 1
+
+
+def _parse(kind: type, name: str) -> Any:
+    def parse(text: str) -> Any:
+        try:
+            return kind(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"{name} must be a {kind.__name__}, got {text!r}") from exc
+
+    return parse
+
+
+def _workers(text: str) -> int:
+    n = _parse(int, "--workers")(text)
+    if not 1 <= n <= 64:
+        raise argparse.ArgumentTypeError(f"--workers must be in [1, 64], got {n}")
+    return n
+
+
+_DEFAULTS: dict[str, Any] = {
+    "controller": "qp", "velocity_policy": "thesis", "direction": "x", "force": 150.0,
+    "duration": 0.1, "phase": 0.5, "max_force": 400.0, "workers": 2,
+}  # fmt: skip
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register the ``push`` subcommand."""
+    p = subparsers.add_parser(
+        "push",
+        help="push the base during a walk: one force, a bisection for the largest survived, or the grid",
+        description=__doc__.split("\n\n")[0] if __doc__ else None,
+    )
+    p.add_argument(
+        "--controller", choices=("qp", "pinv"), default=_DEFAULTS["controller"], help="WBC (default qp)"
+    )
+    p.add_argument(
+        "--velocity-policy", choices=("thesis", "measured"), default=_DEFAULTS["velocity_policy"],
+        help="replanning policy (measured: with the reach bounds of the measured_policy scenario)",
+    )  # fmt: skip
+    p.add_argument(
+        "--direction",
+        choices=tuple(DIRECTIONS),
+        default=_DEFAULTS["direction"],
+        help="world-frame axis (x; write --direction=-x for the negative ones)",
+    )
+    p.add_argument("--force", type=_parse(float, "--force"), default=_DEFAULTS["force"], metavar="N",
+                   help="push force [N] (150)")  # fmt: skip
+    p.add_argument("--duration", type=_parse(float, "--duration"), default=_DEFAULTS["duration"],
+                   metavar="S",
+                   help="push duration [s] (0.1)")  # fmt: skip
+    p.add_argument("--step", type=_parse(int, "--step"), default=None, metavar="K",
+                   help="pushed step, 1-based (3; --quick 2)")  # fmt: skip
+    p.add_argument("--phase", type=_parse(float, "--phase"), default=_DEFAULTS["phase"], metavar="F",
+                   help="start, fraction of the single support (0.5)")  # fmt: skip
+    p.add_argument("--steps", type=_parse(int, "--steps"), default=None, metavar="N",
+                   help="walking steps (6; --quick 4)")  # fmt: skip
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--search", action="store_true", help="bisect for the largest survived force")
+    mode.add_argument("--grid", action="store_true",
+                      help="the search for {pinv, qp} x {thesis, measured} x {+x, +y}")  # fmt: skip
+    p.add_argument("--max-force", type=_parse(float, "--max-force"), default=_DEFAULTS["max_force"],
+                   metavar="N",
+                   help="search range top [N] (400)")  # fmt: skip
+    p.add_argument("--resolution", type=_parse(float, "--resolution"), default=None, metavar="N",
+                   help="search resolution [N] (25; --quick 50)")  # fmt: skip
+    p.add_argument(
+        "--workers", type=_workers, default=_DEFAULTS["workers"], help="grid worker processes (2)"
+    )
+    p.add_argument("--quick", action="store_true", help="4-step walks pushed in step 2, 50 N resolution")
+    p.add_argument("--json", default="push.json", metavar="OUT", help="JSON output (push.json)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=main)
