@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 
 import sim.push as push_mod
+from sim.__main__ import SUBCOMMANDS
+from sim.__main__ import main as sim_main
 from sim.push import (
     Push,
     PushError,
@@ -159,16 +161,6 @@ def test_bad_inputs_raise_typed_errors() -> None:
     assert issubclass(PushError, ValueError)
 
 
-def sim_main(argv: list[str]) -> int:
-    """``python -m sim`` with the push subcommand."""
-    import argparse
-
-    parser = argparse.ArgumentParser()
-    push_mod.add_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return int(args.func(args))
-
-
 def test_cli_single_push_json_and_bad_input(tmp_path: object) -> None:
     out = tmp_path / "p.json"  # type: ignore[operator]
     argv = ["push", "--controller", "pinv", "--steps", "1", "--step", "1", "--force", "40"]
@@ -183,6 +175,7 @@ def test_cli_single_push_json_and_bad_input(tmp_path: object) -> None:
     assert sim_main(["push", "--force", "-3", "--json", str(bad)]) == 2
     assert sim_main(["push", "--search", "--resolution", "0", "--json", str(bad)]) == 2
     assert not bad.exists()
+    assert "sim.push" in SUBCOMMANDS
 
 
 def test_grid_cells_and_parallel_runner() -> None:
