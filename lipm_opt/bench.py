@@ -70,7 +70,9 @@ def _drake_row(calls: int) -> dict[str, object]:
         zmp_d = PiecewisePolynomial.CubicHermite(knots, values, slopes)
         pos0, vel0, _ = plan.com(0.0)
         x0 = np.concatenate([pos0[0], vel0[0]])
-        t_eval = np.linspace(0.0, knots[-1] + 1.0, 1000)
+        # Drake's nominal CoM is a polynomial defined over the ZMP knots only (it extrapolates,
+        # diverging, past the last knot): compare on the planned horizon.
+        t_eval = np.linspace(0.0, knots[-1], 1000)
         ours = plan.com(t_eval)[0]
         out: dict[str, object] = {}
         for label, r_weight in (("default R", None), ("R = 1e-8", 1e-8)):
