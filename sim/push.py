@@ -182,8 +182,13 @@ class PushSimulation:
         m = self.walk.model
         self.base_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
         self.dt = float(m.opt.timestep)
-        #: Physics steps the force is applied for.
-        self.n_push = max(1, round(push.duration / self.dt))
+        #: Physics steps the force is applied for (the duration rounded to whole steps).
+        self.n_push = round(push.duration / self.dt)
+        if self.n_push < 1:
+            raise PushError(
+                f"duration must be in [{self.dt:g}, 1] s (at least one physics step), "
+                f"got {push.duration!r}"
+            )
         self._force = push.vector
         self.push_start: float | None = None
         self.push_end: float | None = None

@@ -156,6 +156,8 @@ def test_bad_inputs_raise_typed_errors() -> None:
         Push(force=1.0, phase=1.0)
     with pytest.raises(PushError, match=r"step must be in \[1, 2\]"):
         PushSimulation(_params(), Push(force=1.0, step=3))
+    with pytest.raises(PushError, match=r"duration must be in \[0.001, 1\] s"):
+        PushSimulation(_params(), Push(force=1.0, step=1, duration=1e-4))
     with pytest.raises(PushError, match="resolution"):
         search_max_force(_params(), Push(0.0, step=1), max_force=100.0, resolution=200.0)
     assert issubclass(PushError, ValueError)
