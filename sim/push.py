@@ -14,7 +14,10 @@ Three modes:
 * a bisection (:func:`search_max_force`, ``--search``) for the largest force the walk survives,
   on multiples of a resolution (default 25 N) in [0, ``max_force``] (default 400 N); it runs 0 N
   and ``max_force`` first, then halves the interval, so at most ``ceil(log2(max/res)) + 2`` walks;
-  it assumes survival is monotone in the force and records every walk it ran;
+  it assumes survival is monotone in the force and records every walk it ran. It is not always:
+  a 25 N scan of pinv / thesis / +x (6 steps, step 3) survived 0-200 N and 300 N, fell at
+  225-275 N and 325-400 N, where the bisection (200, 400, 300, 350, 325) reports 300 / 325. The
+  result is a bracket (a survived force whose next grid force fell), not a proven threshold;
 * the grid (:func:`run_grid`, ``--grid``): the search for {pinv, qp} × {thesis, measured velocity
   policy} × {+x, +y}, one cell per worker process (tqdm progress bar).
 
@@ -248,7 +251,10 @@ def run_push(params: WalkParameters, push: Push) -> PushResult:
 # ------------------------------------------------------------------------------------- search
 @dataclass
 class SearchResult:
-    """Bisection outcome: the largest survived force found and every walk run [N]."""
+    """Bisection outcome [N]: ``max_survived`` survived and ``min_fallen`` (one resolution above) fell.
+
+    With a non-monotone outcome a smaller force may fall too: ``trials`` lists every walk run.
+    """
 
     controller: str
     velocity_policy: str
@@ -394,8 +400,8 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     """Markdown table of single pushes (``PushResult.summary``) or searches (``SearchResult``)."""
     if rows and "max_survived" in rows[0]:
         head = (
-            "| controller | velocity policy | direction | largest survived [N] | smallest fallen [N] "
-            "| fall at smallest fallen | walks |"
+            "| controller | velocity policy | direction | survived [N] | fell [N] "
+            "| fall at the fallen force | walks |"
         )
         lines = [head, "|" + "---|" * 7]
         for r in rows:
