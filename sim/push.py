@@ -51,7 +51,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from sim.walk import PHASES, WalkParameters, WalkReport, WalkSimulation
+from sim.walk import PHASES, WalkParameters, WalkReport, WalkSimulation, number_arg
 
 __all__ = [
     "DIRECTIONS",
@@ -503,14 +503,7 @@ def main(args: argparse.Namespace) -> int:
     return 0 if one["survived"] else 1
 
 
-def _parse(kind: type, name: str) -> Any:
-    def parse(text: str) -> Any:
-        try:
-            return kind(text)
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(f"{name} must be a {kind.__name__}, got {text!r}") from exc
-
-    return parse
+_parse = number_arg
 
 
 def _workers(text: str) -> int:

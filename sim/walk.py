@@ -1323,7 +1323,9 @@ def run_walk(
 
 
 # ---------------------------------------------------------------------------------------- CLI
-def _number(kind: type, name: str) -> Any:
+def number_arg(kind: type, name: str) -> Any:
+    """An argparse ``type`` that converts to ``kind`` and names the option in its error."""
+
     def parse(text: str) -> Any:
         try:
             return kind(text)
@@ -1366,26 +1368,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     d = WalkParameters()
     p.add_argument("--controller", choices=("qp", "pinv"), default=d.controller, help="WBC (default qp)")
     p.add_argument("--qp-solver", default=d.qp_solver, metavar="NAME", help="qpsolvers name (osqp)")
-    p.add_argument("--steps", type=_number(int, "--steps"), default=d.steps, help="walking steps (10)")
-    p.add_argument("--period", type=_number(float, "--period"), default=d.period, help="T [s] (1.0)")
     p.add_argument(
-        "--double-support-ratio", type=_number(float, "--double-support-ratio"),
+        "--steps", type=number_arg(int, "--steps"), default=d.steps, help="walking steps (10)"
+    )
+    p.add_argument("--period", type=number_arg(float, "--period"), default=d.period, help="T [s] (1.0)")
+    p.add_argument(
+        "--double-support-ratio", type=number_arg(float, "--double-support-ratio"),
         default=d.double_support_ratio, metavar="R", help="r = T_ds / T (0.1)",
     )  # fmt: skip
     p.add_argument(
-        "--single-support-length", type=_number(float, "--single-support-length"),
+        "--single-support-length", type=number_arg(float, "--single-support-length"),
         default=d.single_support_length, metavar="D", help="d_ss [m] (0.05)",
     )  # fmt: skip
     p.add_argument(
-        "--step-length", type=_number(float, "--step-length"), default=d.step_length, metavar="DX",
+        "--step-length", type=number_arg(float, "--step-length"), default=d.step_length, metavar="DX",
         help="desired double-support ZMP shift Δx [m] (0.2); the foot advances d_ss + Δx",
     )  # fmt: skip
     p.add_argument(
-        "--step-width", type=_number(float, "--step-width"), default=d.step_width, metavar="DY",
+        "--step-width", type=number_arg(float, "--step-width"), default=d.step_width, metavar="DY",
         help="lateral ZMP shift |Δy| [m] (0.15, the hip spacing)",
     )  # fmt: skip
     p.add_argument(
-        "--swing-height", type=_number(float, "--swing-height"), default=d.swing_height,
+        "--swing-height", type=number_arg(float, "--swing-height"), default=d.swing_height,
         metavar="H", help="swing apex h_sw [m] (0.05)",
     )  # fmt: skip
     p.add_argument("--no-stabilizer", action="store_true", help="CoM by the WBC's P law (4.8) only")
@@ -1400,20 +1404,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="initial CoM velocity of each replanned reference (thesis: 4.15, derived offsets)",
     )  # fmt: skip
     p.add_argument(
-        "--control-rate", type=_number(float, "--control-rate"), default=d.control_rate,
+        "--control-rate", type=number_arg(float, "--control-rate"), default=d.control_rate,
         metavar="HZ", help="control rate [Hz] (1000; the thesis ran 150)",
     )  # fmt: skip
     p.add_argument(
-        "--gain-time", type=_number(float, "--gain-time"), default=d.gain_time, metavar="S",
+        "--gain-time", type=number_arg(float, "--gain-time"), default=d.gain_time, metavar="S",
         help="δt of (4.12) [s] (0.008)",
     )  # fmt: skip
-    p.add_argument("--seed", type=_number(int, "--seed"), default=d.seed, help="noise seed (0)")
+    p.add_argument("--seed", type=number_arg(int, "--seed"), default=d.seed, help="noise seed (0)")
     p.add_argument(
-        "--ft-noise", type=_number(float, "--ft-noise"), default=0.0, metavar="N",
+        "--ft-noise", type=number_arg(float, "--ft-noise"), default=0.0, metavar="N",
         help="force-torque force noise std [N] (0)",
     )  # fmt: skip
     p.add_argument(
-        "--ft-torque-noise", type=_number(float, "--ft-torque-noise"), default=0.0, metavar="NM",
+        "--ft-torque-noise", type=number_arg(float, "--ft-torque-noise"), default=0.0, metavar="NM",
         help="force-torque torque noise std [N m] (0)",
     )  # fmt: skip
     p.add_argument("--zmp-constraint", action="store_true", help="QP: LIPM ZMP inside the support")

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+from test_sim_robot import random_qpos
 
 from sim import robot
 from sim.state import ModelMismatchError, StateMap, StateShapeError
@@ -48,14 +49,7 @@ def mj(request: pytest.FixtureRequest) -> mujoco.MjModel:
 
 
 def random_state(mj: mujoco.MjModel, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    qpos = np.empty(mj.nq)
-    qpos[0:3] = rng.uniform(-1.0, 1.0, 3)
-    quat = rng.normal(size=4)
-    qpos[3:7] = quat / np.linalg.norm(quat)
-    for j in range(1, mj.njnt):
-        lo, hi = mj.jnt_range[j]
-        qpos[mj.jnt_qposadr[j]] = rng.uniform(lo, hi)
-    return qpos, rng.normal(scale=1.5, size=mj.nv)
+    return random_qpos(mj, rng), rng.normal(scale=1.5, size=mj.nv)
 
 
 def test_swapped_model_really_orders_differently(pm: pin.Model) -> None:
