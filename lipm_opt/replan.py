@@ -50,7 +50,15 @@ from .step_length import _cached_model, case2_model, solve_affine
 from .swing import SwingTrajectory, _make_swing, quintic_swing
 from .zmp import PiecewiseZmp
 
-__all__ = ["GaitParameters", "StepPlan", "plan_step", "plan_stop"]
+__all__ = [
+    "GaitParameters",
+    "HeadingPlan",
+    "HeadingSwing",
+    "StepPlan",
+    "plan_in_heading",
+    "plan_step",
+    "plan_stop",
+]
 
 VelocityPolicy = Literal["measured", "thesis"]
 _SIDES = ("left", "right")
@@ -650,3 +658,169 @@ def plan_stop(
         com,
         swing,
     )
+
+
+# ----------------------------------------------------------------------------- turning (heading)
+def _rotate_xy(a: np.ndarray, c: float, s: float) -> np.ndarray:
+    """Rotate the leading two columns of ``a`` (..., >= 2) by the yaw (c, s) = (cos ψ, sin ψ)."""
+    out = np.array(a, dtype=float, copy=True)
+    x, y = a[..., 0], a[..., 1]
+    out[..., 0] = c * x - s * y
+    out[..., 1] = s * x + c * y
+    return out
+
+
+class HeadingSwing:
+    """A :class:`lipm_opt.swing.SwingTrajectory` planned in a frame yawed by ``heading`` [rad],
+    queried in the world frame (same interface): x, y rotated by R_z(heading), z unchanged, yaw
+    plus ``heading``."""
+
+    __slots__ = ("_c", "_s", "heading", "landing", "landing_yaw", "local", "start")
+
+    def __init__(self, local: SwingTrajectory, heading: float) -> None:
+        self.local = local
+        self.heading = heading
+        self._c, self._s = math.cos(heading), math.sin(heading)
+        self.start = _rotate_xy(local.start, self._c, self._s)
+        self.landing = _rotate_xy(local.landing, self._c, self._s)
+        self.landing_yaw = local.landing_yaw + heading
+
+    @property
+    def t0(self) -> float:
+        """Start time [s]."""
+        return self.local.t0
+
+    @property
+    def duration(self) -> float:
+        """Swing duration T(1 - r) [s]."""
+        return self.local.duration
+
+    @property
+    def touchdown(self) -> float:
+        """Absolute touchdown time [s]."""
+        return self.local.touchdown
+
+    def evaluate(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World (position [m], velocity [m/s], acceleration [m/s²]) at times t, each (N, 3)."""
+        c, s = self._c, self._s
+        p, v, a = self.local.evaluate(t)
+        return _rotate_xy(p, c, s), _rotate_xy(v, c, s), _rotate_xy(a, c, s)
+
+    def yaw(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World yaw [rad], yaw rate [rad/s], yaw acceleration [rad/s²] at times t, each (N,)."""
+        y, dy, ddy = self.local.yaw(t)
+        return y + self.heading, dy, ddy
+
+    def __call__(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.evaluate(t)
+
+
+class HeadingPlan:
+    """A :class:`StepPlan` solved in the frame yawed by ``heading`` ψ [rad] about the world z axis
+    (the stance foot's heading), queried in the world frame like a StepPlan.
+
+    The LIPM (2.9) is isotropic and the boundedness map (2.33) acts per axis of the plan frame, so
+    the plan of the rotated inputs, rotated back by R_z(ψ), is the bounded solution in the world:
+    positions, velocities, accelerations, the ZMP and the footholds rotate by R_z(ψ); the
+    swing-foot yaw gains ψ. ``step_length``, ``shifts``, ``violation`` stay in the plan frame
+    (forward, lateral of the stance heading); ``local`` is the plan-frame StepPlan.
+    """
+
+    __slots__ = (
+        "_c",
+        "_s",
+        "com_ref_velocity0",
+        "footholds",
+        "heading",
+        "landing",
+        "local",
+        "swing_trajectory",
+        "xu_target",
+    )
+
+    def __init__(self, local: StepPlan, heading: float) -> None:
+        self.local = local
+        self.heading = heading
+        c, s = math.cos(heading), math.sin(heading)
+        self._c, self._s = c, s
+        self.footholds = _rotate_xy(local.footholds, c, s)
+        self.landing = self.footholds[0]
+        self.com_ref_velocity0 = _rotate_xy(local.com_ref_velocity0, c, s)
+        self.xu_target = _rotate_xy(local.xu_target, c, s)
+        self.swing_trajectory = HeadingSwing(local.swing_trajectory, heading)
+
+    def __getattr__(self, name: str) -> object:
+        # Plan-frame scalars and per-step data: t0, duration, swing_duration, step_length,
+        # shifts, stance_sides, violation, feasible, policy, is_stop, end, zmp_trajectory, ...
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return getattr(self.local, name)
+
+    def zmp(self, t: object) -> np.ndarray:
+        """World reference ZMP [m] at absolute times t, (N, 2)."""
+        return _rotate_xy(self.local.zmp(t), self._c, self._s)
+
+    def com(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World reference CoM (position [m], velocity [m/s], acceleration [m/s²]), each (N, 2)."""
+        c, s = self._c, self._s
+        p, v, a = self.local.com(t)
+        return _rotate_xy(p, c, s), _rotate_xy(v, c, s), _rotate_xy(a, c, s)
+
+    def swing(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World swing foot (position, velocity, acceleration) at times t, each (N, 3)."""
+        return self.swing_trajectory.evaluate(t)
+
+    def swing_yaw(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World swing-foot (yaw [rad], rate, acceleration) at times t, each (N,)."""
+        return self.swing_trajectory.yaw(t)
+
+    def __repr__(self) -> str:
+        return f"HeadingPlan(heading={self.heading:.4g}, local={self.local!r})"
+
+
+def plan_in_heading(
+    heading: float,
+    gait: GaitParameters,
+    com_pos: object,
+    com_vel: object,
+    stance_zmp: object,
+    stance_side: str,
+    swing_start: object,
+    t0: float,
+    *,
+    swing_yaw: tuple[float, float] | None = None,
+    stop: bool = False,
+    stance_foot: object | None = None,
+    stop_step_length: float = 0.0,
+) -> HeadingPlan:
+    """:func:`plan_step` (or :func:`plan_stop` with ``stop``) in the frame of heading ψ [rad].
+
+    The measured CoM position [m] and velocity [m/s], the stance ZMP, the stance foot and the
+    swing start (world frame) are rotated by R_z(-ψ) into the plan frame, planned unchanged
+    (4.3.1.1, 4.3.1.2: the step length Δx runs along ψ, the width Δy across it), and rotated back
+    (:class:`HeadingPlan`). ``swing_yaw`` (start, landing) is in world yaw [rad] (default: both
+    ψ). ψ = 0 gives the straight plan rotated by the identity.
+    """
+    psi = check_finite("heading", heading)
+    c, s = math.cos(psi), math.sin(psi)
+
+    def local(name: str, value: object, size: int) -> np.ndarray:
+        return _rotate_xy(np.array(_floats(name, value, size)), c, -s)
+
+    y0, y1 = (psi, psi) if swing_yaw is None else _floats("swing_yaw", swing_yaw, 2)
+    args = (
+        gait,
+        local("com_pos", com_pos, 2),
+        local("com_vel", com_vel, 2),
+        local("stance_zmp", stance_zmp, 2),
+        stance_side,
+        local("swing_start", swing_start, 3),
+        t0,
+    )
+    yaw = (y0 - psi, y1 - psi)
+    if stop:
+        foot = None if stance_foot is None else local("stance_foot", stance_foot, 2)
+        plan = plan_stop(*args, stance_foot=foot, stop_step_length=stop_step_length, swing_yaw=yaw)
+    else:
+        plan = plan_step(*args, swing_yaw=yaw)
+    return HeadingPlan(plan, psi)
