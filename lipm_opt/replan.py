@@ -25,6 +25,10 @@ step comes from :func:`lipm_opt.constrained.solve_constrained` (IPOPT, milliseco
 
 :func:`plan_stop` ends a walk: one last step whose double support takes the ZMP to the midpoint
 between the stance foot and the landed foot, where it stays; the CoM converges there at rest.
+
+Turning (beyond the thesis): :func:`plan_in_heading` plans a step (or the stop step) in the frame
+yawed by the stance foot's heading ψ and returns a :class:`HeadingPlan`, queried in the world
+like a StepPlan; the LIPM is isotropic, so the world plan is the straight plan rotated by R_z(ψ).
 """
 
 from __future__ import annotations

@@ -19,13 +19,15 @@ feed-forward, constant z_c,ref), with both controllers: ``thesis_rate`` at 150 H
 the measured x_u, so it needs, and mostly rides, reach bounds); ``sensor_noise`` with seeded
 Gaussian force-torque noise; ``long_walk`` 200 steps at the thesis gait; ``fast_walk`` 200 steps
 at T = 0.7 s; ``tall_walk`` with the CoM 8 cm higher, knees near straight, where the
-pseudo-inverse meets the singularity and the damped, joint-limited QP does not.
+pseudo-inverse meets the singularity and the damped, joint-limited QP does not; ``turning`` at
+10°/step (beyond the thesis, its future work), 36 steps: a full circle (quick: 9 steps, 90°).
 
 ``--quick`` shortens every scenario (see :func:`scenarios`) so that the table runs in minutes.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import NamedTuple
 
@@ -134,6 +136,15 @@ _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]]
         20,
         8,
         {"com_height_offset": 0.08},
+        ("pinv", "qp"),
+    ),
+    (
+        "turning",
+        "defaults, turning 10°/step (36 steps: a full circle)",
+        "- (future work)",
+        36,
+        9,
+        {"turn_per_step": math.radians(10.0)},
         ("pinv", "qp"),
     ),
 )

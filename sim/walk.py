@@ -45,6 +45,15 @@ foot reports contact after ``touchdown_min_fraction`` of the swing), then the st
 (:func:`lipm_opt.plan_stop`: the last foot lands a normal step ahead and the ZMP ends midway
 between the feet) and a final ``hold``.
 
+**Turning** (beyond the thesis; its future work asks for it): ``turn_per_step`` ψ_t [rad]. Each
+step is planned in the frame of the stance foot's commanded heading ψ_k = k ψ_t
+(:func:`lipm_opt.replan.plan_in_heading`: the measured CoM and the stance ZMP rotated by
+R_z(-ψ_k), :func:`lipm_opt.plan_step` unchanged, the ZMP, CoM, swing and footholds rotated
+back), so Δx runs along the stance foot and Δy across it; the swing foot yaws from its heading
+to ψ_k + ψ_t (quintic of table 4.4, its rate as angular feed-forward), the held feet keep their
+headings and the torso yaw reference is the mean of the feet headings. The stop step lands
+parallel to the stance foot. |ψ_t| <= 20° (hip yaw). ψ_t = 0 is the straight walk, bit for bit.
+
 **Falls** end the run (never an exception): the base below ``fall_base_height``, a geom other
 than the feet touching the floor, the filtered ZMP outside the support polygon (convex hull of
 the foot boxes in contact) for longer than ``zmp_grace_time``, a non-finite state, or a
@@ -54,6 +63,7 @@ Public API::
 
     from sim.walk import WalkParameters, run_walk
     report = run_walk(WalkParameters(steps=10, controller="qp"))
+    turn = run_walk(WalkParameters(steps=9, turn_per_step=math.radians(10)))  # 90° left
     print(report.format())          # readable summary
     report.summary()                # dict with the JSON fields
 """
@@ -74,6 +84,7 @@ import pinocchio as pin
 
 from lipm_opt import GaitParameters, StepPlan, plan_step, plan_stop, quintic_swing
 from lipm_opt.com import BoundedCom
+from lipm_opt.replan import HeadingPlan, plan_in_heading
 from lipm_opt.zmp import PiecewiseZmp
 from sim.robot import load_mujoco, load_pinocchio, velocity_limit_vector
 from sim.sensors import FootForceTorque, FootSensorParams
@@ -92,6 +103,7 @@ from wbc_qp import (
 )
 
 __all__ = [
+    "MAX_TURN_PER_STEP",
     "PHASES",
     "LipmReference",
     "WalkParameterError",
@@ -109,6 +121,11 @@ SIDES = ("left", "right")
 #: Phase codes of the log, in order.
 PHASES = ("settle", "start", "single", "double", "stop_single", "stop_double", "hold", "ended")
 _SETTLE, _START, _SINGLE, _DOUBLE, _STOP_SINGLE, _STOP_DOUBLE, _HOLD, _ENDED = range(8)
+
+
+#: Largest |turn_per_step| [rad] (20°): the swing foot yaws ±ψ_t about the stance heading and the
+#: hips about half of it, inside the hip-yaw range (-45°, 30°) of the model with room to spare.
+MAX_TURN_PER_STEP = math.radians(20.0)
 
 
 class WalkParameterError(ValueError):
@@ -144,6 +161,13 @@ class WalkParameters:
         ``"measured"``; ``n_preview`` planned steps; ``step_length_bounds``,
         ``step_width_bounds`` optional (lower, upper) reach bounds on Δx, |Δy| [m] (the planner
         takes the nearest bound when the bounded step lies outside).
+    Turning (beyond the thesis, its future work)
+        ``turn_per_step`` ψ_t [rad], |ψ_t| <= 20° (:data:`MAX_TURN_PER_STEP`, the hip yaw range):
+        every walking step is planned in the frame of the stance foot's commanded heading
+        (:func:`lipm_opt.replan.plan_in_heading`; Δx along it, Δy across it) and the swing foot
+        lands yawed ψ_t further, its yaw following the quintic of table 4.4; the torso yaw
+        reference is the mean of the feet headings. The stop step lands parallel to the stance
+        foot. 0 (default) is the straight walk, unchanged. Positive turns left.
     Control
         ``controller`` ``"qp"`` | ``"pinv"``; ``qp_solver`` (qpsolvers name); ``qp_damping`` μ of
         the QP's ``μ |q̇|²`` (regularises near-singular postures); ``zmp_constraint`` (QP: the
@@ -185,6 +209,7 @@ class WalkParameters:
     first_stance: str = "left"
     velocity_policy: str = "thesis"
     n_preview: int = 3
+    turn_per_step: float = 0.0
     step_length_bounds: tuple[float, float] | None = None
     step_width_bounds: tuple[float, float] | None = None
     controller: str = "qp"
@@ -241,6 +266,12 @@ class WalkParameters:
         _check("step_length", self.step_length, -0.3, 0.6, "m")
         _check("step_width", self.step_width, 0.0, 0.4, "m")
         _check("swing_height", self.swing_height, 0.0, 0.2, "m", open_low=True)
+        _check("turn_per_step", self.turn_per_step, -MAX_TURN_PER_STEP, MAX_TURN_PER_STEP, "rad")
+        if self.turn_per_step != 0.0 and not self.replan:
+            raise WalkParameterError(
+                "turn_per_step must be 0 when replan is False (the one-shot plan is straight), "
+                f"got {self.turn_per_step!r}"
+            )
         _check("control_rate", self.control_rate, 50.0, 1000.0, "Hz")
         _check("gain_time", self.gain_time, 0.0, 0.05, "s", open_low=True)
         _check("zmp_cutoff", self.zmp_cutoff, 0.0, 0.45 * self.control_rate, "Hz", open_low=True)
@@ -558,6 +589,13 @@ class WalkReport:
             f"  tick                 median {f('tick_us_median', 1.0, '.0f')} µs, "
             f"p90 {f('tick_us_p90', 1.0, '.0f')} µs; QP fallbacks {m.get('qp_fallbacks', 0)}",
         ]
+        if p.turn_per_step != 0.0 and "final_feet_yaw" in m:
+            yl, yr = (math.degrees(v) for v in m["final_feet_yaw"])
+            cl, cr = (math.degrees(v) for v in m["commanded_feet_yaw"])
+            rows.append(
+                f"  turn                 {math.degrees(p.turn_per_step):g}°/step; feet yaw "
+                f"{yl:.2f}° / {yr:.2f}° (left / right), commanded {cl:.2f}° / {cr:.2f}°"
+            )
         if self.stopped:
             rows.append(
                 f"  final                CoM {f('final_com_offset', mm)} mm from the feet midpoint, "
@@ -703,7 +741,10 @@ class WalkSimulation:
 
         # Phase state.
         self.phase = _SETTLE
-        self.reference: LipmReference | StepPlan = hold_reference(com[:2], 0.0, self.omega)
+        self.reference: LipmReference | StepPlan | HeadingPlan = hold_reference(com[:2], 0.0, self.omega)
+        # Turning: commanded heading (yaw) [rad] of each foot, the frame of each step's plan.
+        self._turning = p.turn_per_step != 0.0
+        self.heading = {"left": 0.0, "right": 0.0}
         self.swing: Any = None
         self.stance = p.first_stance
         self.step_index = -1
@@ -874,17 +915,20 @@ class WalkSimulation:
                 if p.stop_step_length is None
                 else p.stop_step_length
             )
-            plan = plan_stop(
-                self.stop_gait,
-                com[:2],
-                vcom[:2],
-                stance_xy,
-                self.stance,
-                swing_xyz,
-                t,
-                stance_foot=stance_xy,
-                stop_step_length=fwd,
-            )
+            if self._turning:
+                plan = self._plan_turned(t, com, vcom, stance_xy, swing_xyz, stop_fwd=fwd)
+            else:
+                plan = plan_stop(
+                    self.stop_gait,
+                    com[:2],
+                    vcom[:2],
+                    stance_xy,
+                    self.stance,
+                    swing_xyz,
+                    t,
+                    stance_foot=stance_xy,
+                    stop_step_length=fwd,
+                )
             self.reference = plan
             self.swing = plan.swing_trajectory
             self.phase = _STOP_SINGLE
@@ -892,7 +936,10 @@ class WalkSimulation:
             gait = self.walk_gait
             if not p.replan:
                 gait = GaitParameters(**{**_gait_kwargs(gait), "n_preview": max(p.steps, 1)})
-            plan = plan_step(gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t)
+            if self._turning:
+                plan = self._plan_turned(t, com, vcom, stance_xy, swing_xyz)
+            else:
+                plan = plan_step(gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t)
             if not p.replan:
                 self.master_plan = plan
             self.reference = plan
@@ -930,6 +977,54 @@ class WalkSimulation:
                 "touchdown": None,
             }
         )
+        if self._turning:
+            self.step_records[-1]["heading"] = self.heading[self.stance]
+            self.step_records[-1]["landing_yaw"] = self.heading[self._swing_side()]
+
+    def _swing_side(self) -> str:
+        return "right" if self.stance == "left" else "left"
+
+    def _plan_turned(
+        self,
+        t: float,
+        com: np.ndarray,
+        vcom: np.ndarray,
+        stance_xy: np.ndarray,
+        swing_xyz: np.ndarray,
+        stop_fwd: float | None = None,
+    ) -> HeadingPlan:
+        """The step (or the stop step) planned in the stance foot's commanded heading; the swing
+        foot yaws from its heading to the stance heading + ψ_t (stop: to the stance heading)."""
+        psi = self.heading[self.stance]
+        swing = self._swing_side()
+        land = psi if stop_fwd is not None else psi + self.params.turn_per_step
+        yaw = (self.heading[swing], land)
+        if stop_fwd is None:
+            plan = plan_in_heading(
+                psi, self.walk_gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t,
+                swing_yaw=yaw,
+            )  # fmt: skip
+        else:
+            plan = plan_in_heading(
+                psi, self.stop_gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t,
+                swing_yaw=yaw, stop=True, stance_foot=stance_xy, stop_step_length=stop_fwd,
+            )  # fmt: skip
+        self.heading[swing] = land
+        return plan
+
+    def _turn_targets(self, t: float, swing_name: str | None) -> None:
+        """Feet and torso yaw references of a turning walk (world rotations about z)."""
+        tg = self.targets
+        h = dict(self.heading)
+        if swing_name is not None:
+            yaw, rate, _ = self.swing.yaw(t)
+            h[swing_name] = float(yaw[0])
+            tg.swing_velocity[5] = float(rate[0])
+        else:
+            tg.swing_velocity[5] = 0.0
+        tg.left_foot_rotation = _rz(h["left"])
+        tg.right_foot_rotation = _rz(h["right"])
+        tg.torso_rotation = _rz(0.5 * (h["left"] + h["right"]))
 
     def _begin_double(self, t: float) -> None:
         d = self.data
@@ -1028,11 +1123,15 @@ class WalkSimulation:
             tg.swing_velocity[0:3] = sv[0]
             # Compliant swing ankle around the planned touchdown (4.3.1.5).
             self._soften(swing_name, t >= self.touchdown_time - p.landing_lead)
+            if self._turning:
+                self._turn_targets(t, swing_name)
         else:
             support = "double"
             tg.left_foot_position[:] = self._feet_hold["left"]
             tg.right_foot_position[:] = self._feet_hold["right"]
             tg.swing_velocity[0:3] = 0.0
+            if self._turning:
+                self._turn_targets(t, None)
             if ph in (_DOUBLE, _STOP_DOUBLE):
                 landed = "right" if self.stance == "left" else "left"
                 self._soften(landed, t < self.touchdown_time + p.landing_lag)
@@ -1280,6 +1379,11 @@ class WalkSimulation:
         metrics["mean_step_length"] = (
             float(np.mean(lengths)) + p.single_support_length if lengths else math.nan
         )
+        if self._turning:
+            xm = self.data.site_xmat[self._sole_site]
+            yaws = [math.atan2(r[3], r[0]) for r in xm]
+            metrics["final_feet_yaw"] = yaws
+            metrics["commanded_feet_yaw"] = [self.heading[s] for s in SIDES]
         if self.stopped:
             feet = self.data.site_xpos[self._sole_site, :2]
             mid = feet.mean(axis=0)
@@ -1309,6 +1413,12 @@ class WalkSimulation:
                 for s, g in zip(SIDES, self._foot_geom, strict=True)
             },
         )
+
+
+def _rz(yaw: float) -> np.ndarray:
+    """Rotation about the world z axis by ``yaw`` [rad]."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _gait_kwargs(g: GaitParameters) -> dict[str, Any]:
@@ -1360,6 +1470,8 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         "load_feedforward": args.load_feedforward,
         "stop": not args.no_stop,
     }
+    if args.turn:
+        kw["turn_per_step"] = math.radians(args.turn)
     return WalkParameters(**kw)
 
 
@@ -1391,6 +1503,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--swing-height", type=number_arg(float, "--swing-height"), default=d.swing_height,
         metavar="H", help="swing apex h_sw [m] (0.05)",
+    )  # fmt: skip
+    p.add_argument(
+        "--turn", type=number_arg(float, "--turn"), default=0.0, metavar="DEG_PER_STEP",
+        help="heading change per step [deg], |.| <= 20, positive left (0: straight)",
     )  # fmt: skip
     p.add_argument("--no-stabilizer", action="store_true", help="CoM by the WBC's P law (4.8) only")
     p.add_argument("--no-replan", action="store_true", help="plan all steps once (section 5.1)")
