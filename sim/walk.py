@@ -590,11 +590,11 @@ class WalkReport:
             f"p90 {f('tick_us_p90', 1.0, '.0f')} µs; QP fallbacks {m.get('qp_fallbacks', 0)}",
         ]
         if p.turn_per_step != 0.0 and "final_feet_yaw" in m:
-            yl, yr = (math.degrees(v) for v in m["final_feet_yaw"])
             cl, cr = (math.degrees(v) for v in m["commanded_feet_yaw"])
             rows.append(
-                f"  turn                 {math.degrees(p.turn_per_step):g}°/step; feet yaw "
-                f"{yl:.2f}° / {yr:.2f}° (left / right), commanded {cl:.2f}° / {cr:.2f}°"
+                f"  turn                 {math.degrees(p.turn_per_step):g}°/step; feet commanded "
+                f"{cl:.1f}° / {cr:.1f}° (left / right), measured within "
+                f"{math.degrees(m['final_yaw_error']):.2f}°; CoM path {m['path_length']:.3f} m"
             )
         if self.stopped:
             rows.append(
@@ -1384,6 +1384,13 @@ class WalkSimulation:
             yaws = [math.atan2(r[3], r[0]) for r in xm]
             metrics["final_feet_yaw"] = yaws
             metrics["commanded_feet_yaw"] = [self.heading[s] for s in SIDES]
+            err = [
+                (y - self.heading[s] + math.pi) % (2.0 * math.pi) - math.pi
+                for y, s in zip(yaws, SIDES, strict=True)
+            ]
+            metrics["final_yaw_error"] = max(abs(e) for e in err)
+            pts = [r["com"] for r in self.step_records] + [com[:2].tolist()]
+            metrics["path_length"] = float(np.linalg.norm(np.diff(np.array(pts), axis=0), axis=1).sum())
         if self.stopped:
             feet = self.data.site_xpos[self._sole_site, :2]
             mid = feet.mean(axis=0)

@@ -55,9 +55,13 @@ def test_turning_walk_completes_and_reaches_the_commanded_heading(turning_walk) 
     assert rep.steps_completed == STEPS and rep.stopped
     # The stop step lands parallel to the last stance foot: both feet at STEPS * ψ_t.
     total = STEPS * TURN
+    errors = []
     for i in range(2):
         yaw = _yaw(sim.data.site_xmat[sim._sole_site[i]])
-        assert abs(_wrap(yaw - total)) < YAW_TOL
+        errors.append(abs(_wrap(yaw - total)))
+    assert max(errors) < YAW_TOL
+    assert rep.metrics["final_yaw_error"] == pytest.approx(max(errors), abs=1e-12)
+    assert rep.metrics["commanded_feet_yaw"] == pytest.approx([total, total], abs=1e-12)
     # The walk really turned: the last stance heading was commanded STEPS ψ_t.
     assert rep.steps[-1]["heading"] == pytest.approx(total, abs=1e-12)
 
@@ -97,10 +101,12 @@ def test_zero_turn_path_reproduces_the_straight_walk_exactly() -> None:
     sim = WalkSimulation(params)
     sim._turning = True  # force the turning code path with all headings 0
     turned = sim.run()
-    timing = {"tick_us_median", "tick_us_p90", "commanded_feet_yaw", "final_feet_yaw"}
-    assert {k: v for k, v in turned.metrics.items() if k not in timing} == {
+    timing = {"tick_us_median", "tick_us_p90"}
+    assert {k: turned.metrics[k] for k in straight.metrics if k not in timing} == {
         k: v for k, v in straight.metrics.items() if k not in timing
     }
+    extra = {"commanded_feet_yaw", "final_feet_yaw", "final_yaw_error", "path_length"}
+    assert set(turned.metrics) - set(straight.metrics) == extra
     for key, series in straight.log.items():
         assert np.array_equal(series, turned.log[key], equal_nan=True), key
     drop = ("heading", "landing_yaw")
