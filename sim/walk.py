@@ -124,7 +124,8 @@ _SETTLE, _START, _SINGLE, _DOUBLE, _STOP_SINGLE, _STOP_DOUBLE, _HOLD, _ENDED = r
 
 
 #: Largest |turn_per_step| [rad] (20°): the swing foot yaws ±ψ_t about the stance heading and the
-#: hips about half of it, inside the hip-yaw range (-45°, 30°) of the model with room to spare.
+#: hips about half of it (measured ±10.1° at 20°/step), inside the model's hip-yaw range
+#: (-45°, 30°) with room to spare; larger turns are untested.
 MAX_TURN_PER_STEP = math.radians(20.0)
 
 
