@@ -23,7 +23,7 @@ from .errors import (
 )
 from .lipm import Lipm
 from .period import PeriodSolution, solve_period
-from .replan import GaitParameters, StepPlan, plan_step, plan_stop
+from .replan import GaitParameters, HeadingPlan, StepPlan, plan_in_heading, plan_step, plan_stop
 from .step_length import Case2Model, StepLengthSolution, case2_model, solve_step_length
 from .swing import SwingTrajectory, quintic_swing
 from .zmp import PiecewiseZmp
@@ -34,6 +34,7 @@ __all__ = [
     "ConstrainedSolution",
     "ConstrainedSolveError",
     "GaitParameters",
+    "HeadingPlan",
     "InvalidParameterError",
     "Lipm",
     "NoFeasibleRootError",
@@ -46,6 +47,7 @@ __all__ = [
     "SwingTrajectory",
     "axis_qp",
     "case2_model",
+    "plan_in_heading",
     "plan_step",
     "plan_stop",
     "quintic_swing",
