@@ -7,18 +7,12 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from test_lipm_opt_replan import STATE
 
 from lipm_opt import GaitParameters, InvalidParameterError, plan_step, plan_stop
 from lipm_opt.replan import HeadingPlan, plan_in_heading
 
-STRAIGHT = {
-    "com_pos": (-0.075, 0.02),
-    "com_vel": (0.38, 0.31),
-    "stance_zmp": (0.0, 0.1),
-    "stance_side": "left",
-    "swing_start": (-0.2, -0.1, 0.0),
-    "t0": 2.0,
-}
+STRAIGHT = STATE  # the straight-walk state of test_lipm_opt_replan
 OFFSET = np.array([1.3, -0.4])  # the turned walk is somewhere else in the world
 
 
