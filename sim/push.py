@@ -51,7 +51,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from sim.walk import PHASES, WalkParameters, WalkReport, WalkSimulation, number_arg
+from sim.walk import WalkParameters, WalkReport, WalkSimulation, number_arg
+from wbc_qp.walking import Phase
 
 __all__ = [
     "DIRECTIONS",
@@ -75,7 +76,6 @@ DIRECTIONS: dict[str, tuple[float, float, float]] = {
     "y": (0.0, 1.0, 0.0),
     "-y": (0.0, -1.0, 0.0),
 }
-_SINGLE = PHASES.index("single")
 #: Largest force accepted [N] (about 17 times the robot's weight).
 MAX_FORCE = 10000.0
 
@@ -170,12 +170,46 @@ class PushResult:
         }
 
 
-class PushSimulation:
-    """A :class:`~sim.walk.WalkSimulation` with one push on its base body.
+class _PushHook:
+    """Applies the push around the physics steps of its window (a :class:`sim.episode.Hook`).
 
-    :meth:`step` sets ``data.xfrc_applied`` of the base for the physics steps of the push window,
-    then advances the walk by one physics step (:meth:`WalkSimulation.step`).
+    The window starts at ``phase`` of the single support of step ``push.step``, as the
+    controller's status announces it (its step start and planned touchdown).
     """
+
+    def __init__(self, push: Push, base_id: int, n_push: int) -> None:
+        self.push, self.base_id, self.n_push = push, base_id, n_push
+        self._force = push.vector
+        self.push_start: float | None = None
+        self.push_end: float | None = None
+        self.t_push: float | None = None
+        self.applied = 0
+        self._on = False
+
+    def before_physics(self, episode: Any) -> None:
+        d = episode.plant.data
+        self._on = (
+            self.t_push is not None and self.applied < self.n_push and d.time >= self.t_push - 1e-9
+        )
+        if self._on:
+            if self.applied == 0:
+                self.push_start = float(d.time)
+            d.xfrc_applied[self.base_id, :3] = self._force
+
+    def after_physics(self, episode: Any) -> None:
+        d = episode.plant.data
+        if self._on:
+            d.xfrc_applied[self.base_id, :3] = 0.0
+            self.applied += 1
+            self.push_end = float(d.time)
+        c = episode.controller
+        if self.t_push is None and c.phase == Phase.SINGLE and c.step_index == self.push.step - 1:
+            self.t_push = c.step_t0 + self.push.phase * (c.touchdown_time - c.step_t0)
+
+
+class PushSimulation:
+    """A :class:`~sim.walk.WalkSimulation` with one push on its base body (a hook of its episode
+    loop that sets ``data.xfrc_applied`` of the base for the physics steps of the push window)."""
 
     def __init__(self, params: WalkParameters, push: Push, model: mujoco.MjModel | None = None) -> None:
         if push.step > params.steps:
@@ -192,39 +226,32 @@ class PushSimulation:
                 f"duration must be in [{self.dt:g}, 1] s (at least one physics step), "
                 f"got {push.duration!r}"
             )
-        self._force = push.vector
-        self.push_start: float | None = None
-        self.push_end: float | None = None
-        self._t_push: float | None = None
-        self._applied = 0
+        self.hook = _PushHook(push, self.base_id, self.n_push)
+        self.walk.episode.hooks.append(self.hook)
 
     @property
     def data(self) -> mujoco.MjData:
         return self.walk.data
 
+    @property
+    def push_start(self) -> float | None:
+        return self.hook.push_start
+
+    @property
+    def push_end(self) -> float | None:
+        return self.hook.push_end
+
+    @property
+    def _applied(self) -> int:
+        return self.hook.applied
+
     def step(self) -> bool:
         """One physics step (with the push when due); False once the walk has ended."""
-        w, d = self.walk, self.data
-        if self._t_push is None and w.phase == _SINGLE and w.step_index == self.push.step - 1:
-            self._t_push = w.step_t0 + self.push.phase * (w.touchdown_time - w.step_t0)
-        on = self._t_push is not None and self._applied < self.n_push and d.time >= self._t_push - 1e-9
-        if on:
-            if self._applied == 0:
-                self.push_start = float(d.time)
-            d.xfrc_applied[self.base_id, :3] = self._force
-        alive = w.step()
-        if on:
-            d.xfrc_applied[self.base_id, :3] = 0.0
-            self._applied += 1
-            self.push_end = float(d.time)
-        return alive
+        return self.walk.step()
 
     def run(self) -> PushResult:
         """Run the walk to its end (or its fall) and return the outcome."""
-        start = time.perf_counter()
-        while self.step():
-            pass
-        self.walk.wall_time = time.perf_counter() - start
+        self.walk.episode.run()
         return self.result()
 
     def result(self) -> PushResult:

@@ -155,13 +155,16 @@ class FootForceTorque:
         bottom = model.geom_pos[geom][2] - model.geom_size[geom][2]
         return float(model.site_pos[site][2] - bottom)
 
-    def raw(self, data: mujoco.MjData) -> np.ndarray:
+    def raw(self, data: mujoco.MjData, noise: bool = True) -> np.ndarray:
         """The sensors' readings as MuJoCo gives them: shape (2, 2, 3) = (side, force|torque, xyz).
 
-        Site frame; the wrench the sole exerts on its parent [N, N m]; noise added if configured.
+        Site frame; the wrench the sole exerts on its parent [N, N m]; noise added if configured
+        and ``noise`` (False: the exact reading, no draw from the noise generator).
         """
         values = data.sensordata[self._adr_index].reshape(2, 2, 3).copy()
         p = self.params
+        if not noise:
+            return values
         if p.force_noise_std > 0.0:
             values[:, 0, :] += self._rng.normal(0.0, p.force_noise_std, (2, 3))
         if p.torque_noise_std > 0.0:

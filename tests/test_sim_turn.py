@@ -57,7 +57,7 @@ def test_turning_walk_completes_and_reaches_the_commanded_heading(turning_walk) 
     total = STEPS * TURN
     errors = []
     for i in range(2):
-        yaw = _yaw(sim.data.site_xmat[sim._sole_site[i]])
+        yaw = _yaw(sim.data.site_xmat[sim.plant.sole_site[i]])
         errors.append(abs(_wrap(yaw - total)))
     assert max(errors) < YAW_TOL
     assert rep.metrics["final_yaw_error"] == pytest.approx(max(errors), abs=1e-12)
@@ -99,7 +99,7 @@ def test_zero_turn_path_reproduces_the_straight_walk_exactly() -> None:
     params = WalkParameters(steps=2, controller="qp", **FAST)
     straight = WalkSimulation(params).run()
     sim = WalkSimulation(params)
-    sim._turning = True  # force the turning code path with all headings 0
+    sim.controller.turning = True  # force the turning code path with all headings 0
     turned = sim.run()
     timing = {"tick_us_median", "tick_us_p90"}
     assert {k: turned.metrics[k] for k in straight.metrics if k not in timing} == {

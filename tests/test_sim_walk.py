@@ -290,7 +290,7 @@ def test_load_offset_matches_home_keyframe() -> None:
     q, _ = sim.state_map.read(sim.data)
     cfg = sim.wbc.config.update(q)
     mid = 0.5 * (cfg.sole_position["left"][:2] + cfg.sole_position["right"][:2])
-    offset = sim._load_offset("double", mid, None)
+    offset = sim.controller.load_offset("double", mid, None)
     home = sim.state_map.joints_from_ctrl(sim.data.ctrl.copy()) - q[7:]
     assert np.abs(offset - home).max() < 1e-3
     assert np.abs(home).max() > 0.01  # the knees' offset is not small
@@ -300,15 +300,15 @@ def test_load_offset_single_support_balances_the_base() -> None:
     sim = WalkSimulation(WalkParameters(steps=1))
     q, _ = sim.state_map.read(sim.data)
     q[7:] += np.random.default_rng(5).uniform(-0.1, 0.1, 12)
-    sim.wbc.step(q, "left", sim.targets)  # the controller's kinematics at q
+    sim.wbc.step(q, "left", sim.controller.targets)  # the controller's kinematics at q
     cfg = sim.wbc.config
     acc = np.array([0.7, -0.4])
-    tau = sim._load_offset("left", cfg.com[:2], acc) * sim._kp_joint
+    tau = sim.controller.load_offset("left", cfg.com[:2], acc) * sim.controller.servo_stiffness
     # Reference: the sole wrench from the 6 x 6 base rows of τ = g'(q) - J^T F, with g' the
     # generalized force of gravity and the uniform inertial field -a (Pinocchio's RNEA).
     import pinocchio as pin
 
-    model = sim.pin_model
+    model = sim.plant.pin_model
     data = model.createData()
     g = pin.computeGeneralizedGravity(model, data, q)
     v0 = np.zeros(model.nv)

@@ -1,0 +1,147 @@
+"""The MuJoCo plant: reset to home, measure as a robot would, apply a joint command, step.
+
+:class:`MujocoPlant` is the only place where the walking loop touches MuJoCo's state. Its
+:meth:`~MujocoPlant.measure` gives what a real robot has (:class:`wbc_qp.walking.Measurement`:
+joint encoders, the IMU at the base, the two soles' force-torque sensors with optional seeded
+noise) plus the base's ground truth; :meth:`~MujocoPlant.apply` writes the position servos'
+set-points and their stiffness (a per-joint scale on the nominal ``kp``: MuJoCo position actuators
+have force ``kp (ctrl - q)``, i.e. ``gainprm[0] = kp`` and ``biasprm[1] = -kp``). The ground truth
+that only a simulator has (base height, the contact list, site poses) is read by the monitor and
+the recorder through the plant's public attributes, never by the controller.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from sim.sensors import FootForceTorque, FootSensorParams
+from sim.state import StateMap
+from wbc_qp.walking import JointCommand, Measurement
+
+__all__ = ["MujocoPlant", "PlantError"]
+
+SIDES = ("left", "right")
+
+
+class PlantError(ValueError):
+    """The MuJoCo model lacks what the plant needs (keyframe, sites, sensors, base body)."""
+
+
+class MujocoPlant:
+    """A MuJoCo model of a biped with position servos, as the walking controller's plant.
+
+    Args:
+        model: MuJoCo model with a free joint, position actuators on the 12 leg joints, the sole
+            sites and F/T sensors of :class:`sim.sensors.FootForceTorque`, and a ``home`` key.
+        pin_model: the controller's Pinocchio model of the same robot (joint order by name).
+        base_body: name of the base (torso) body.
+        sensors: F/T noise settings (seeded).
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        pin_model: pin.Model,
+        base_body: str = "base",
+        sensors: FootSensorParams | None = None,
+    ) -> None:
+        self.model = m = model
+        self.pin_model = pin_model
+        self.data = mujoco.MjData(m)
+        self.state_map = StateMap(m, pin_model)
+        self.sensors = FootForceTorque(m, sensors)
+        self.base_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, base_body)
+        if self.base_id < 0:
+            raise PlantError(f"model: no base body named {base_body!r}")
+        self._key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
+        if self._key < 0:
+            raise PlantError("model: no keyframe named 'home'")
+        self.sole_site = np.array(
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{s}_sole_site") for s in SIDES],
+            dtype=np.intp,
+        )
+        self.foot_geom = np.array(
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s}_foot") for s in SIDES], dtype=np.intp
+        )
+        if (self.sole_site < 0).any() or (self.foot_geom < 0).any():
+            raise PlantError("model: sole sites '<side>_sole_site' and foot geoms '<side>_foot' needed")
+        #: Nominal servo stiffness per actuator [N m/rad] (the model's kp).
+        self.kp_nominal = m.actuator_gainprm[:, 0].copy()
+        self._scale = np.ones(m.nu)
+        self._wrenches = np.zeros((2, 6))
+        self.reset()
+
+    @property
+    def dt(self) -> float:
+        """Physics time step [s]."""
+        return float(self.model.opt.timestep)
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self.data.time)
+
+    def servo_kp(self) -> np.ndarray:
+        """Nominal servo stiffness (12,) [N m/rad] in the controller's (Pinocchio) joint order."""
+        return self.state_map.joints_from_ctrl(self.kp_nominal)
+
+    def reset(self) -> None:
+        """State and servo set-points of the ``home`` keyframe; nominal stiffness."""
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, self._key)
+        self._set_scale(np.ones(m.nu))
+        mujoco.mj_forward(m, d)
+
+    def measure(self, noise: bool = True) -> Measurement:
+        """What the robot's sensors read now, plus the base's ground truth (copies); ``noise``
+        False reads the F/T sensors without their configured noise (no draw of the generator)."""
+        d = self.data
+        q, v = self.state_map.read(d)
+        raw = self.sensors.raw(d, noise)  # the wrench the sole exerts on its parent, site frame
+        w = self._wrenches
+        w[:, 0:3] = -raw[:, 0, :]
+        w[:, 3:6] = -raw[:, 1, :]
+        return Measurement(
+            t=float(d.time),
+            q=q[7:],
+            v=v[6:],
+            imu_orientation=np.array([q[6], q[3], q[4], q[5]]),
+            imu_angular_velocity=v[3:6],
+            foot_wrenches=w.copy(),
+            base_position=q[0:3],
+            base_linear_velocity=d.qvel[0:3].copy(),
+        )
+
+    def _set_scale(self, scale_ctrl: np.ndarray) -> None:
+        m = self.model
+        kp = self.kp_nominal * scale_ctrl
+        m.actuator_gainprm[:, 0] = kp
+        m.actuator_biasprm[:, 1] = -kp
+        self._scale = scale_ctrl.copy()
+
+    def apply(self, command: JointCommand) -> None:
+        """Servo set-points ``q_ref`` and stiffness ``kp_nominal * stiffness_scale``."""
+        sm = self.state_map
+        self.data.ctrl[:] = sm.ctrl_from_joints(command.q_ref)
+        scale = sm.ctrl_from_joints(command.stiffness_scale)
+        if not np.array_equal(scale, self._scale):
+            self._set_scale(scale)
+
+    def step(self) -> None:
+        """One physics step (``mj_step``)."""
+        mujoco.mj_step(self.model, self.data)
+
+    # ------------------------------------------------------------------ ground truth
+    def base_height(self) -> float:
+        """Height of the base body's origin [m]."""
+        return float(self.data.xpos[self.base_id, 2])
+
+    def sole_positions(self) -> np.ndarray:
+        """World positions (2, 3) of the sole sites [m] (left, right)."""
+        return self.data.site_xpos[self.sole_site]
+
+    def com(self) -> np.ndarray:
+        """The whole-body CoM [m] (MuJoCo's subtree CoM of the world body)."""
+        return self.data.subtree_com[0]

@@ -1,0 +1,598 @@
+"""The walking controller of figure 4.8 as a component: a measurement in, a joint command out.
+
+:class:`WalkingController` needs no simulator. Each control tick, ``update(measurement)``:
+
+1. **state**: the floating base from the plant's ground truth (``base_state="truth"``) or from
+   the base-state estimator (IMU orientation and stance-leg odometry, ``"estimated"``); CoM
+   position and velocity (Pinocchio); sole placements;
+2. **ZMP** from the two feet's wrenches (2.1, :func:`~wbc_qp.walking.sensing.feet_zmp`),
+   low-passed by :class:`~wbc_qp.ZmpLowPass` (4.17);
+3. **phase** (:class:`~wbc_qp.walking.phases.Phase`): settle, start (double-support CoM shift
+   over the first stance foot), single / double support of each step, stop step, hold;
+4. **plan** (4.3.1.1-4.3.1.2), once per step at its start, from the measured CoM and stance foot:
+   :func:`lipm_opt.plan_step` (``thesis`` or ``measured`` velocity policy), or one plan of all
+   steps (``replan=False``, section 5.1); turning steps in the stance heading
+   (:func:`lipm_opt.replan.plan_in_heading`); the stop step by :func:`lipm_opt.plan_stop`;
+5. **stabilizer** (4.10, corrected sign; WALKING_NOTES 1): ``ẋ_c = ẋ_ref + k_x e_xc - k_zx e_zx``
+   plus this project's CoM velocity damping ``k_v (ẋ_ref - ẋ_c)``;
+6. **whole-body control** (4.12): :class:`~wbc_qp.WholeBodyController` (QP or pseudo-inverse),
+   ``q_ref = q + q̇ δt`` with δt the gain time (a stiffness; WALKING_NOTES 2);
+7. **feed-forward**: the servo offset τ/kp of the planned LIPM load (this project), the
+   stance-ankle compensator (4.14), and the compliant swing ankle around touchdown (4.3.1.5) as a
+   stiffness scale in the command.
+
+Data flows one way: the controller reads its measurement and writes its command and its
+:attr:`status`; nothing writes back into it. Double support: the base of the stance-fixed
+kinematics is the foot that carried the single support before (the loaded one); the landed foot
+is held at its touchdown placement (z = 0) by its task.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from lipm_opt import GaitParameters, StepPlan, plan_step, plan_stop, quintic_swing
+from lipm_opt.reference import LipmReference, hold_reference, start_reference
+from lipm_opt.replan import HeadingPlan, plan_in_heading
+
+from ..controller import WbcTargets, WholeBodyController
+from ..exceptions import WbcInputError
+from ..stabilizer import Stabilizer, StabilizerGains, StanceAnkleCompensator, ZmpLowPass
+from ..zmp_constraint import ZmpConstraint
+from .parameters import SIDES, WalkingParameterError, WalkingParameters
+from .phases import Phase
+from .sensing import feet_zmp
+from .support import polygon_margins, rectangle_margins
+from .types import ControllerStatus, JointCommand, Measurement, WalkingRobot
+
+__all__ = ["ControllerError", "WalkingController"]
+
+_GRAVITY = 9.81
+
+
+class ControllerError(RuntimeError):
+    """The control law could not produce a command (singular Jacobian, QP failure without
+    fallback, non-finite measurement); a walk ends on it as a fall with this cause."""
+
+
+def _other(side: str) -> str:
+    return "right" if side == "left" else "left"
+
+
+def _rz(yaw: float) -> np.ndarray:
+    """Rotation about the world z axis by ``yaw`` [rad]."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _gait_kwargs(g: GaitParameters) -> dict[str, Any]:
+    return {f.name: getattr(g, f.name) for f in fields(g)}
+
+
+class WalkingController:
+    """Figure 4.8 from measurement to joint command (see the module docstring).
+
+    Args:
+        robot: what the controller knows of the robot.
+        params: the walk's parameters.
+        initial: the measurement at the start (standing in the home posture, both feet down);
+            it fixes the home CoM height and the feet's placements.
+    """
+
+    def __init__(self, robot: WalkingRobot, params: WalkingParameters, initial: Measurement) -> None:
+        if not isinstance(params, WalkingParameters):
+            raise WalkingParameterError(f"params must be WalkingParameters, got {type(params).__name__}")
+        p = self.params = params
+        self.robot = robot
+        if abs(p.turn_per_step) > robot.max_turn_per_step + 1e-12:
+            raise WalkingParameterError(
+                f"turn_per_step must be in [-{robot.max_turn_per_step:.4f}, "
+                f"{robot.max_turn_per_step:.4f}] rad for this robot (hip yaw range), "
+                f"got {p.turn_per_step!r}"
+            )
+        m = self.model = robot.model
+        self._data = m.createData()
+        self._sole_id = [m.getFrameId(robot.sole_frames[s]) for s in SIDES]
+        self._corners_local = np.stack([robot.foot_corners(s) for s in SIDES])  # (2, 4, 3)
+        self.lowpass = ZmpLowPass(p.zmp_cutoff, p.control_rate)
+        self.stabilizer_law = Stabilizer(StabilizerGains(p.k_x, p.k_y, p.k_zx, p.k_zy))
+        zc = ZmpConstraint(robot.feet) if p.zmp_constraint else None
+        self.wbc = WholeBodyController(
+            m,
+            robot.velocity_limits,
+            p.wbc_parameters(),
+            method=p.controller,
+            zmp_constraint=zc,
+            sole_frames=dict(robot.sole_frames),
+            base_frame=robot.base_frame,
+        )
+        self.compensator = StanceAnkleCompensator(self.wbc.config, p.compensator_gain)
+        self._kp = robot.servo_kp.copy()
+        self._scale = np.ones(12)
+        self._inv_kp = 1.0 / self._kp
+        self._soft = {"left": False, "right": False}
+        self._mass = float(pin.computeTotalMass(m))
+        self._force = np.array([0.0, 0.0, self._mass * _GRAVITY])
+        self._wrench = np.zeros(6)
+        self._estimator: Any = None
+        if p.base_state == "estimated":
+            from ..estimation import BaseStateEstimator
+
+            self._estimator = BaseStateEstimator(m, dict(robot.sole_frames))
+
+        # Initial state: the home posture, both feet down.
+        self._ds_base = p.first_stance
+        q, v = self._state(initial, "double", initialise=True)
+        com, _ = self._kinematics(q, v)
+        self.lowpass.reset(com[:2])
+        self.com_home = com.copy()
+        self.z_home = float(com[2])
+        self.z_ref = self.z_home
+        self.z_walk = self.z_home + p.com_height_offset
+        self.omega = math.sqrt(_GRAVITY / self.z_walk)
+        self.walk_gait = p.gait(self.z_walk)
+        self.stop_gait = p.gait(self.z_walk, p.stop_policy)
+        cfg = self.wbc.config.update(q)
+        self.targets = WbcTargets.hold(cfg)
+        self.targets.torso_rotation = np.eye(3)
+        self.targets.left_foot_rotation = np.eye(3)
+        self.targets.right_foot_rotation = np.eye(3)
+        self.targets.com_xy_velocity = np.zeros(2) if p.stabilizer else None
+        self.targets.swing_velocity = np.zeros(6)
+        self._zmp_hold = com[:2].copy()
+        self._queries = np.zeros((2, 2))
+        self._feet_hold = {s: cfg.sole_position[s].copy() for s in SIDES}
+        for s in SIDES:
+            self._feet_hold[s][2] = 0.0
+
+        self.phase = Phase.SETTLE
+        self.reference: LipmReference | StepPlan | HeadingPlan = hold_reference(com[:2], 0.0, self.omega)
+        #: Steps planned in the stance heading (turn_per_step != 0).
+        self.turning = p.turn_per_step != 0.0
+        #: Commanded heading (yaw) [rad] of each foot: the frame of each step's plan (turning).
+        self.heading = {"left": 0.0, "right": 0.0}
+        self.swing: Any = None
+        self.stance = p.first_stance
+        self.step_index = -1
+        self.step_t0 = 0.0
+        self.touchdown_time = math.inf
+        self.master_plan: StepPlan | None = None
+        self.t_start = p.settle_time
+        self.t_first_step = p.settle_time + p.start_duration
+        self.end_time = math.inf
+        self.steps_completed = 0
+        self.stopped = False
+        self.finished = False
+        #: One record per planned step (plan and touchdown), in order.
+        self.step_records: list[dict[str, Any]] = []
+        self.walk_start_x: float | None = None
+        self.status = ControllerStatus(stance=self.stance)
+        self._command = JointCommand(cfg.q[7:].copy(), self._scale.copy())
+
+    # ------------------------------------------------------------------ state and kinematics
+    def _state(
+        self, meas: Measurement, support: str, initialise: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio (q, v) of the measurement: base from truth or from the estimator."""
+        w, x, y, z = (float(c) for c in meas.imu_orientation)
+        joints_q = np.asarray(meas.q, dtype=float)
+        joints_v = np.asarray(meas.v, dtype=float)
+        if self._estimator is not None and not initialise:
+            est = self._estimator.update(
+                meas.t, joints_q, joints_v, meas.imu_orientation, meas.imu_angular_velocity, support
+            )
+            return est.q, est.v
+        if meas.base_position is None or meas.base_linear_velocity is None:
+            raise ControllerError(
+                "base_state 'truth' needs base_position and base_linear_velocity in the measurement"
+            )
+        q = np.empty(self.model.nq)
+        q[0:3] = meas.base_position
+        q[3:7] = (x, y, z, w)
+        q[7:] = joints_q
+        v = np.empty(self.model.nv)
+        # World-frame base velocity into the base frame (Pinocchio's free-flyer convention).
+        r = pin.Quaternion(w, x, y, z).toRotationMatrix()
+        v[0:3] = r.T @ np.asarray(meas.base_linear_velocity, dtype=float)
+        v[3:6] = meas.imu_angular_velocity
+        v[6:] = joints_v
+        if initialise and self._estimator is not None:
+            self._estimator.reset(q, v)
+        return q, v
+
+    def _kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """CoM position and velocity [m, m/s] at (q, v); the sole placements updated."""
+        m, d = self.model, self._data
+        pin.centerOfMass(m, d, q, v)
+        for fid in self._sole_id:
+            pin.updateFramePlacement(m, d, fid)
+        return d.com[0], d.vcom[0]
+
+    def _sole(self, i: int) -> pin.SE3:
+        return self._data.oMf[self._sole_id[i]]
+
+    def _feet_corners(self, i: int) -> np.ndarray:
+        """World xy (4, 2) of foot ``i``'s contact rectangle corners."""
+        s = self._sole(i)
+        return (self._corners_local[i] @ s.rotation.T + s.translation)[:, :2]
+
+    # ------------------------------------------------------------------ stiffness
+    def _soften(self, side: str, soft: bool) -> None:
+        """Compliant swing ankle (4.3.1.5): the ankle servos at ``landing_ankle_kp``."""
+        if self._soft[side] == soft:
+            return
+        j = self.robot.ankle_joints[side]
+        if soft:
+            self._scale[j] = self.params.landing_ankle_kp / self._kp[j]
+        else:
+            self._scale[j] = 1.0
+        kp = self._kp[j] * self._scale[j]
+        self._inv_kp[j] = np.where(kp > 0.0, 1.0 / np.maximum(kp, 1e-300), 0.0)
+        self._soft[side] = soft
+
+    def load_offset(self, support: str, zmp_ref: np.ndarray, com_acc: np.ndarray | None) -> np.ndarray:
+        """Servo offset τ/kp [rad] (12,) holding the planned load, at the controller's last
+        kinematics (call after :meth:`update` or ``wbc.step``).
+
+        The thesis' joint servos are PID (integral action); position servos without it sag under
+        load. With the contact force f = M (ẍ_c,ref - g) (LIPM: horizontal ẍ_ref, or 0 for the
+        static gravity load only) the joints hold, quasi-statically, τ = J_c^T f - Σ J_i^T F_i
+        (the generalized force of a uniform field is J_c^T of its resultant). The sole wrenches
+        F_i = w_i (f, (c - p_w) x f), Σ w_i = 1, p_w = Σ w_i p_i, balance the base rows; their
+        centre of pressure is the LIPM ZMP of the reference. In double support w follows the
+        reference ZMP's position between the feet.
+        """
+        cfg = self.wbc.config
+        f = self._force
+        if com_acc is None:
+            f[0] = f[1] = 0.0
+        else:
+            f[0], f[1] = self._mass * com_acc[0], self._mass * com_acc[1]
+        if support != "double":
+            # One foot: τ = J_c^T f with J_c the stance-fixed CoM Jacobian (3.19) just evaluated.
+            return (self.wbc.last_jacobian[0:3].T @ f) * self._inv_kp
+        pl, pr = cfg.sole_position["left"], cfg.sole_position["right"]
+        e = pl[:2] - pr[:2]
+        alpha = min(max(float((zmp_ref - pr[:2]) @ e / (e @ e)), 0.0), 1.0)
+        p_w = alpha * pl + (1.0 - alpha) * pr
+        (rx, ry, rz), (fx, fy, fz) = (cfg.com - p_w).tolist(), f.tolist()
+        wrench = self._wrench
+        wrench[0:3] = f
+        wrench[3:6] = (ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx)
+        tau = cfg.com_jacobian[:, 6:].T @ f
+        for side, w in (("left", alpha), ("right", 1.0 - alpha)):
+            if w > 0.0:
+                tau -= w * (cfg.frame_jacobian(cfg.sole_frame[side])[:, 6:].T @ wrench)
+        return tau * self._inv_kp
+
+    @property
+    def servo_stiffness(self) -> np.ndarray:
+        """The servo stiffness (12,) [N m/rad] the last command asks for."""
+        return self._kp * self._scale
+
+    # ------------------------------------------------------------------ phases
+    def _begin_start(self, com: np.ndarray) -> None:
+        p = self.params
+        i = SIDES.index(self.stance)
+        stance_xy = self._sole(i).translation[:2].copy()
+        swing_xyz = self._sole(1 - i).translation.copy()
+        # The first step's thesis design (its x_u target depends on the stance foot only).
+        dry = plan_step(
+            p.gait(self.z_walk, "thesis"),
+            com[:2],
+            (0.0, 0.0),
+            stance_xy,
+            self.stance,
+            swing_xyz,
+            self.t_first_step,
+        )
+        self.reference = start_reference(
+            com[:2],
+            stance_xy,
+            dry.xu_target,
+            self.t_start,
+            p.start_duration,
+            p.start_transfer,
+            self.omega,
+        )
+        self.phase = Phase.START
+
+    def _begin_step(self, t: float, com: np.ndarray, vcom: np.ndarray) -> None:
+        p = self.params
+        if self.step_index >= 0:
+            self.stance = _other(self.stance)
+        self.step_index += 1
+        k = self.step_index
+        i_st = SIDES.index(self.stance)
+        stance_xy = self._sole(i_st).translation[:2].copy()
+        swing_xyz = self._sole(1 - i_st).translation.copy()
+        self.z_ref = self.z_walk if p.constant_height else float(com[2])
+        is_stop = p.stop and k >= p.steps
+        plan: Any
+        if is_stop:
+            fwd = (
+                p.single_support_length + p.step_length
+                if p.stop_step_length is None
+                else p.stop_step_length
+            )
+            if self.turning:
+                plan = self._plan_turned(t, com, vcom, stance_xy, swing_xyz, stop_fwd=fwd)
+            else:
+                plan = plan_stop(
+                    self.stop_gait,
+                    com[:2],
+                    vcom[:2],
+                    stance_xy,
+                    self.stance,
+                    swing_xyz,
+                    t,
+                    stance_foot=stance_xy,
+                    stop_step_length=fwd,
+                )
+            self.reference = plan
+            self.swing = plan.swing_trajectory
+            self.phase = Phase.STOP_SINGLE
+        elif p.replan or self.master_plan is None:
+            gait = self.walk_gait
+            if not p.replan:
+                gait = GaitParameters(**{**_gait_kwargs(gait), "n_preview": max(p.steps, 1)})
+            if self.turning:
+                plan = self._plan_turned(t, com, vcom, stance_xy, swing_xyz)
+            else:
+                plan = plan_step(gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t)
+            if not p.replan:
+                self.master_plan = plan
+            self.reference = plan
+            self.swing = plan.swing_trajectory
+            self.phase = Phase.SINGLE
+        else:
+            plan = self.master_plan
+            self.reference = plan
+            self.swing = quintic_swing(
+                swing_xyz, plan.footholds[k], t, p.swing_duration, p.swing_height, landing_height=0.0
+            )
+            self.phase = Phase.SINGLE
+        self.step_t0 = t
+        self.touchdown_time = t + (self.swing.duration if self.swing is not None else p.swing_duration)
+        if self.walk_start_x is None:
+            self.walk_start_x = float(com[0])
+        shift = (
+            plan.step_length
+            if (p.replan or k == 0 or is_stop)
+            else tuple(plan.shifts[min(k, len(plan.shifts) - 1)])
+        )
+        record: dict[str, Any] = {
+            "index": k,
+            "t0": t,
+            "stance": self.stance,
+            "stop": is_stop,
+            "stance_foot": stance_xy.tolist(),
+            "com": com[:2].tolist(),
+            "com_vel": vcom[:2].tolist(),
+            "step_length": [float(shift[0]), float(shift[1])],
+            "planned_landing": [float(v) for v in self.swing.landing[:2]],
+            "feasible": bool(getattr(plan, "feasible", True)),
+            "landing": None,
+            "touchdown": None,
+        }
+        if self.turning:
+            record["heading"] = self.heading[self.stance]
+            record["landing_yaw"] = self.heading[_other(self.stance)]
+        self.step_records.append(record)
+
+    def _plan_turned(
+        self,
+        t: float,
+        com: np.ndarray,
+        vcom: np.ndarray,
+        stance_xy: np.ndarray,
+        swing_xyz: np.ndarray,
+        stop_fwd: float | None = None,
+    ) -> HeadingPlan:
+        """The step (or the stop step) planned in the stance foot's commanded heading; the swing
+        foot yaws from its heading to the stance heading + ψ_t (stop: to the stance heading)."""
+        psi = self.heading[self.stance]
+        swing = _other(self.stance)
+        land = psi if stop_fwd is not None else psi + self.params.turn_per_step
+        yaw = (self.heading[swing], land)
+        if stop_fwd is None:
+            plan = plan_in_heading(
+                psi, self.walk_gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t,
+                swing_yaw=yaw,
+            )  # fmt: skip
+        else:
+            plan = plan_in_heading(
+                psi, self.stop_gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t,
+                swing_yaw=yaw, stop=True, stance_foot=stance_xy, stop_step_length=stop_fwd,
+            )  # fmt: skip
+        self.heading[swing] = land
+        return plan
+
+    def _turn_targets(self, t: float, swing_name: str | None) -> None:
+        """Feet and torso yaw references of a turning walk (world rotations about z)."""
+        tg = self.targets
+        h = dict(self.heading)
+        if swing_name is not None:
+            yaw, rate, _ = self.swing.yaw(t)
+            h[swing_name] = float(yaw[0])
+            tg.swing_velocity[5] = float(rate[0])
+        else:
+            tg.swing_velocity[5] = 0.0
+        tg.left_foot_rotation = _rz(h["left"])
+        tg.right_foot_rotation = _rz(h["right"])
+        tg.torso_rotation = _rz(0.5 * (h["left"] + h["right"]))
+
+    def _begin_double(self, t: float) -> None:
+        self._ds_base = self.stance
+        for i, s in enumerate(SIDES):
+            self._feet_hold[s] = self._sole(i).translation.copy()
+            self._feet_hold[s][2] = 0.0
+        rec = self.step_records[-1]
+        rec["landing"] = self._feet_hold[_other(self.stance)][:2].tolist()
+        rec["touchdown"] = t - self.step_t0
+        self.phase = Phase.STOP_DOUBLE if self.phase == Phase.STOP_SINGLE else Phase.DOUBLE
+
+    def _finish(self) -> JointCommand:
+        self.phase = Phase.ENDED
+        self.finished = True
+        self.status.active = False
+        return self._command
+
+    def _advance_phase(self, t: float, com: np.ndarray, vcom: np.ndarray, normal: np.ndarray) -> bool:
+        """Phase transitions of this tick (module docstring of :mod:`.phases`); False when the
+        walk has just ended."""
+        p = self.params
+        ph = self.phase
+        if ph == Phase.SETTLE and t >= self.t_start - 1e-9:
+            self._begin_start(com)
+        elif ph == Phase.START and t >= self.t_first_step - 1e-9:
+            if p.steps == 0 and not p.stop:
+                return False
+            self._begin_step(t, com, vcom)
+        elif ph.single_support:
+            s = t - self.step_t0
+            swing_side = 1 - SIDES.index(self.stance)
+            early = (
+                p.touchdown_detection
+                and s >= p.touchdown_min_fraction * self.swing.duration
+                and float(normal[swing_side]) > p.touchdown_force
+            )
+            if t >= self.touchdown_time - 1e-9 or early:
+                self._begin_double(t)
+        if self.phase.double_support_of_step and t >= self.step_t0 + self.reference.duration - 1e-9:
+            if self.phase == Phase.DOUBLE:
+                self.steps_completed += 1
+                if p.stop or self.step_index + 1 < p.steps:
+                    self._begin_step(t, com, vcom)
+                else:
+                    return False
+            else:
+                self.stopped = True
+                self.phase = Phase.HOLD
+                self.end_time = t + p.hold_time
+        return not (self.phase == Phase.HOLD and t >= self.end_time - 1e-9)
+
+    # ------------------------------------------------------------------ control tick
+    def update(self, meas: Measurement) -> JointCommand:
+        """One control tick: the joint command for ``meas`` (see the module docstring).
+
+        After the walk has ended (:attr:`finished`) the last command is returned unchanged.
+        Raises :class:`ControllerError` when no command can be computed.
+        """
+        if self.finished:
+            return self._command
+        p = self.params
+        t = float(meas.t)
+        support_now = "double" if not self.phase.single_support else self.stance
+        try:
+            q, v = self._state(meas, support_now)
+        except WbcInputError as exc:
+            raise ControllerError(f"measurement: {exc}") from exc
+        if not math.isfinite(float(q.sum()) + float(v.sum())):
+            raise ControllerError("measurement: non-finite state")
+        com, vcom = self._kinematics(q, v)
+        d = self._data
+        rot = np.stack([d.oMf[f].rotation for f in self._sole_id])
+        pos = np.stack([d.oMf[f].translation for f in self._sole_id])
+        feet = feet_zmp(np.asarray(meas.foot_wrenches, dtype=float), rot, pos, p.contact_threshold)
+        contact = feet.contact
+        c_left, c_right = contact.tolist()
+        if c_left or c_right:
+            zmp_raw = feet.zmp[:2]
+            self._zmp_hold = zmp_raw
+        else:  # no foot loaded: the ZMP is undefined; the filter holds its last input
+            zmp_raw = self._zmp_hold
+        zmp_f = self.lowpass.update(zmp_raw)
+
+        if not self._advance_phase(t, com, vcom, feet.normal_force):
+            return self._finish()
+
+        # --- references
+        ref = self.reference
+        c_ref, cv_ref, c_acc = ref.com(t)
+        p_ref = ref.zmp(t)[0]
+        c_ref, cv_ref, c_acc = c_ref[0], cv_ref[0], c_acc[0]
+        tg = self.targets
+        tg.com_position[0] = c_ref[0]
+        tg.com_position[1] = c_ref[1]
+        if self.phase == Phase.START and p.com_height_offset:
+            u = min(max((t - self.t_start) / p.start_duration, 0.0), 1.0)
+            self.z_ref = self.z_home + p.com_height_offset * u * u * (3.0 - 2.0 * u)
+        tg.com_position[2] = self.z_ref
+        if p.stabilizer:
+            cmd = self.stabilizer_law.command(c_ref, cv_ref, p_ref, com[:2], zmp_f)
+            if p.com_damping:
+                cmd = cmd + p.com_damping * (cv_ref - vcom[:2])
+            tg.com_xy_velocity[:] = cmd
+        ph = self.phase
+        swing_pos = None
+        if ph.single_support:
+            support = self.stance
+            swing_name = _other(support)
+            sp, sv, _ = self.swing.evaluate(t)
+            swing_pos = sp[0]
+            (tg.right_foot_position if swing_name == "right" else tg.left_foot_position)[:] = swing_pos
+            tg.swing_velocity[0:3] = sv[0]
+            self._soften(swing_name, t >= self.touchdown_time - p.landing_lead)
+            if self.turning:
+                self._turn_targets(t, swing_name)
+        else:
+            support = "double"
+            tg.left_foot_position[:] = self._feet_hold["left"]
+            tg.right_foot_position[:] = self._feet_hold["right"]
+            tg.swing_velocity[0:3] = 0.0
+            if self.turning:
+                self._turn_targets(t, None)
+            if ph.double_support_of_step:
+                self._soften(_other(self.stance), t < self.touchdown_time + p.landing_lag)
+            else:
+                self._soften("left", False)
+                self._soften("right", False)
+
+        # --- whole-body control (4.12) and the stance-ankle compensator (4.14)
+        try:
+            out = self.wbc.step(q, support, tg, base=self._ds_base)
+        except Exception as exc:  # singular Jacobian, QP failure without fallback, bad targets
+            raise ControllerError(f"{type(exc).__name__}: {exc}") from exc
+        # Servo biases (load torque / kp, ankle correction), not motion of the reference: the
+        # WBC keeps its own q + q̇ δt as the anchor of its reference-rate limit.
+        q_ref = out.q_ref
+        if p.load_feedforward != "none":
+            acc = c_acc if p.load_feedforward == "lipm" else None
+            q_ref = q_ref + self.load_offset(support, p_ref, acc)
+        if p.ankle_compensator:
+            if support == "double":
+                q_ref = (
+                    q_ref
+                    + self.compensator.compensation("left")
+                    + self.compensator.compensation("right")
+                )
+            else:
+                q_ref = q_ref + self.compensator.compensation(support)
+        self._command = JointCommand(q_ref, self._scale.copy())
+
+        # --- support margins of the raw and filtered ZMP
+        self._queries[0] = zmp_raw
+        self._queries[1] = zmp_f
+        if c_left and c_right:
+            corners = np.concatenate([self._feet_corners(0), self._feet_corners(1)])
+            margin, margin_f = polygon_margins(corners, self._queries).tolist()
+        elif c_left or c_right:
+            margin, margin_f = rectangle_margins(self._feet_corners(0 if c_left else 1), self._queries)
+        else:
+            margin = margin_f = -math.inf
+
+        st = self.status
+        st.t, st.phase, st.stance, st.support = t, int(self.phase), self.stance, support
+        st.com, st.com_velocity = com, vcom
+        st.com_ref, st.com_velocity_ref, st.z_ref = c_ref, cv_ref, self.z_ref
+        st.zmp_ref, st.zmp_raw, st.zmp_filtered = p_ref, zmp_raw, zmp_f
+        st.contact, st.swing_ref = contact, swing_pos
+        st.margin, st.margin_filtered = margin, margin_f
+        st.active = True
+        return self._command

@@ -1,0 +1,274 @@
+"""Parameters of the walking controller of figure 4.8 (one object, SI units).
+
+:class:`WalkingParameters` holds everything the simulator-free
+:class:`~wbc_qp.walking.WalkingController` needs: the gait (tables 4.1/4.5), the stabilizer gains
+(table 4.6, corrected sign), the whole-body controller settings, the implementation notes of
+4.3.1.5 and the start/stop phases. Robot-specific defaults (step width, CoM height, turn limit)
+come from the robot (:class:`~wbc_qp.walking.WalkingRobot`), not from here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from lipm_opt import GaitParameters
+
+from ..controller import WbcParameters
+from ..qp import available_solvers
+
+__all__ = ["MAX_TURN_PER_STEP", "SIDES", "WalkingParameterError", "WalkingParameters", "check_number"]
+
+SIDES = ("left", "right")
+
+#: Largest |turn_per_step| [rad] (20°) accepted by the parameters; a robot may allow less
+#: (:attr:`wbc_qp.walking.WalkingRobot.max_turn_per_step`, from its hip-yaw range).
+MAX_TURN_PER_STEP = math.radians(20.0)
+
+
+class WalkingParameterError(ValueError):
+    """A walk parameter is out of its allowed range; the message names it and the range."""
+
+
+def check_number(
+    name: str, value: float, low: float, high: float, unit: str = "", *, open_low: bool = False
+) -> None:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        x = math.nan
+    ok = math.isfinite(x) and (x > low if open_low else x >= low) and x <= high
+    if not ok or isinstance(value, bool):
+        lb = "(" if open_low else "["
+        u = f" {unit}" if unit else ""
+        raise WalkingParameterError(
+            f"{name} must be a finite number in {lb}{low:g}, {high:g}]{u}, got {value!r}"
+        )
+
+
+@dataclass(frozen=True)
+class WalkingParameters:
+    """Everything a walk needs, SI units (gait of tables 4.1/4.5, gains of table 4.6 and (4.16)).
+
+    Gait
+        ``steps`` walking steps (>= 0) then a stop step; ``period`` T [s]; ``double_support_ratio``
+        r; ``single_support_length`` d_ss [m]; ``step_length`` desired Δx, the double-support ZMP
+        shift [m] (the foot advances d_ss + Δx per step); ``step_width`` desired |Δy| [m] (near the
+        hip spacing, 0.15 m here); ``swing_height`` h_sw [m] (table 4.4); ``first_stance`` side;
+        ``velocity_policy`` ``"thesis"`` (4.15, offsets derived from the desired step) or
+        ``"measured"``; ``n_preview`` planned steps; ``step_length_bounds``,
+        ``step_width_bounds`` optional (lower, upper) reach bounds on Δx, |Δy| [m] (the planner
+        takes the nearest bound when the bounded step lies outside).
+    Turning (beyond the thesis, its future work)
+        ``turn_per_step`` ψ_t [rad], |ψ_t| <= 20° (:data:`MAX_TURN_PER_STEP`, the hip yaw range):
+        every walking step is planned in the frame of the stance foot's commanded heading
+        (:func:`lipm_opt.replan.plan_in_heading`; Δx along it, Δy across it) and the swing foot
+        lands yawed ψ_t further, its yaw following the quintic of table 4.4; the torso yaw
+        reference is the mean of the feet headings. The stop step lands parallel to the stance
+        foot. 0 (default) is the straight walk, unchanged. Positive turns left.
+    Control
+        ``controller`` ``"qp"`` | ``"pinv"``; ``qp_solver`` (qpsolvers name); ``qp_damping`` μ of
+        the QP's ``μ |q̇|²`` (regularises near-singular postures); ``zmp_constraint`` (QP: the
+        LIPM ZMP predicted from the one-tick change of the CoM velocity inside the support
+        polygon, :class:`wbc_qp.ZmpConstraint`; a hard constraint that, at 1 ms, leaves the
+        stabilizer's CoM command little room: off by default, a 4-step walk with it fell in
+        step 2); ``stabilizer`` (False: the CoM by the WBC's P law, 4.8);
+        ``replan`` (False: one plan of all steps at the first step, section 5.1);
+        ``constant_height`` (True: z_c,ref = CoM height in ``home`` plus ``com_height_offset``
+        [m], reached during the start; False: reset to the measured height at every step start,
+        the thesis' 30-step setting, which ratchets); ``control_rate`` [Hz]; ``gain_time`` δt of
+        (4.12) [s]; ``zmp_cutoff`` of (4.17) [Hz]; ``k_x``, ``k_y``, ``k_zx``, ``k_zy`` [1/s]
+        (table 4.6, corrected sign); ``com_damping`` k_v [-] of the added CoM velocity term;
+        ``load_feedforward`` ``"lipm"`` (servo offset for the LIPM contact wrench), ``"gravity"``
+        (static gravity only) or ``"none"`` (the thesis' plain q + δq).
+    Implementation notes (4.3.1.5)
+        ``ankle_compensator``, ``compensator_gain`` (4.14); ``landing_ankle_kp`` [N m/rad] of the
+        swing ankle from ``landing_lead`` [s] before the planned touchdown to ``landing_lag`` [s]
+        after it; ``touchdown_detection``: double support starts early when the swing foot's
+        sensed normal force exceeds ``touchdown_force`` [N] after ``touchdown_min_fraction`` of
+        the swing (a threshold well above the sensor noise); a foot is in contact (support
+        polygon, ZMP) when its sensed normal force exceeds ``contact_threshold`` [N].
+    Start / stop
+        ``settle_time`` [s] in ``home``; ``start_duration`` [s] of the double-support CoM shift,
+        the last ``start_transfer`` [s] of which moves the ZMP onto the stance foot; ``stop`` (the
+        stop step and ``hold_time`` [s] standing afterwards); ``stop_policy``;
+        ``stop_step_length`` [m] forward landing of the stop step (default d_ss + Δx).
+    Base state
+        ``base_state`` ``"truth"`` (the plant's base pose and velocity, as a simulator gives them)
+        or ``"estimated"`` (:class:`wbc_qp.walking.BaseStateEstimator`: IMU orientation and
+        stance-leg odometry, what a real robot has).
+
+    The plant's settings (sensor noise, fall thresholds, recording) are not here: they belong to
+    the simulation (:class:`sim.walk.WalkParameters` extends this class with them).
+    """
+
+    steps: int = 10
+    period: float = 1.0
+    double_support_ratio: float = 0.1
+    single_support_length: float = 0.05
+    step_length: float = 0.2
+    step_width: float = 0.15
+    swing_height: float = 0.05
+    first_stance: str = "left"
+    velocity_policy: str = "thesis"
+    n_preview: int = 3
+    turn_per_step: float = 0.0
+    base_state: str = "truth"
+    step_length_bounds: tuple[float, float] | None = None
+    step_width_bounds: tuple[float, float] | None = None
+    controller: str = "qp"
+    qp_solver: str = "osqp"
+    stabilizer: bool = True
+    replan: bool = True
+    constant_height: bool = True
+    control_rate: float = 1000.0
+    gain_time: float = 0.008
+    zmp_cutoff: float = 5.0
+    k_x: float = 150.0
+    k_y: float = 100.0
+    k_zx: float = 5.0
+    k_zy: float = 10.0
+    zmp_constraint: bool = False
+    qp_damping: float = 1e-2
+    com_damping: float = 20.0
+    com_height_offset: float = 0.0
+    load_feedforward: str = "lipm"
+    ankle_compensator: bool = True
+    compensator_gain: float = 1.0
+    landing_ankle_kp: float = 300.0
+    landing_lead: float = 0.05
+    landing_lag: float = 0.03
+    touchdown_detection: bool = True
+    touchdown_min_fraction: float = 0.7
+    touchdown_force: float = 50.0
+    contact_threshold: float = 10.0
+    settle_time: float = 0.3
+    start_duration: float = 1.0
+    start_transfer: float = 0.3
+    stop: bool = True
+    hold_time: float = 1.0
+    stop_policy: str = "thesis"
+    stop_step_length: float | None = None
+
+    def __post_init__(self) -> None:
+        if (
+            not isinstance(self.steps, int)
+            or isinstance(self.steps, bool)
+            or not 0 <= self.steps <= 100000
+        ):
+            raise WalkingParameterError(f"steps must be an integer in [0, 100000], got {self.steps!r}")
+        if not isinstance(self.n_preview, int) or not 1 <= self.n_preview <= 50:
+            raise WalkingParameterError(
+                f"n_preview must be an integer in [1, 50], got {self.n_preview!r}"
+            )
+        check_number("period", self.period, 0.2, 5.0, "s")
+        check_number("double_support_ratio", self.double_support_ratio, 0.0, 0.9, open_low=True)
+        check_number("single_support_length", self.single_support_length, -0.1, 0.15, "m")
+        check_number("step_length", self.step_length, -0.3, 0.6, "m")
+        check_number("step_width", self.step_width, 0.0, 0.4, "m")
+        check_number("swing_height", self.swing_height, 0.0, 0.2, "m", open_low=True)
+        check_number("turn_per_step", self.turn_per_step, -MAX_TURN_PER_STEP, MAX_TURN_PER_STEP, "rad")
+        if self.turn_per_step != 0.0 and not self.replan:
+            raise WalkingParameterError(
+                "turn_per_step must be 0 when replan is False (the one-shot plan is straight), "
+                f"got {self.turn_per_step!r}"
+            )
+        check_number("control_rate", self.control_rate, 50.0, 1000.0, "Hz")
+        check_number("gain_time", self.gain_time, 0.0, 0.05, "s", open_low=True)
+        check_number("zmp_cutoff", self.zmp_cutoff, 0.0, 0.45 * self.control_rate, "Hz", open_low=True)
+        for name in ("k_x", "k_y", "k_zx", "k_zy"):
+            check_number(name, getattr(self, name), 0.0, 1000.0, "1/s", open_low=True)
+        if not (self.k_x > self.k_zx and self.k_y > self.k_zy):
+            raise WalkingParameterError(
+                f"stabilizer gains need k_x > k_zx > 0 and k_y > k_zy > 0 [1/s], got k_x={self.k_x}, "
+                f"k_zx={self.k_zx}, k_y={self.k_y}, k_zy={self.k_zy}"
+            )
+        check_number("com_damping", self.com_damping, 0.0, 100.0)
+        check_number("qp_damping", self.qp_damping, 0.0, 1.0)
+        check_number("com_height_offset", self.com_height_offset, -0.15, 0.1, "m")
+        check_number("compensator_gain", self.compensator_gain, 0.0, 1.0, open_low=True)
+        check_number("landing_ankle_kp", self.landing_ankle_kp, 0.0, 3000.0, "N m/rad")
+        check_number("landing_lead", self.landing_lead, 0.0, 1.0, "s")
+        check_number("landing_lag", self.landing_lag, 0.0, 1.0, "s")
+        check_number("touchdown_min_fraction", self.touchdown_min_fraction, 0.0, 1.0)
+        check_number("touchdown_force", self.touchdown_force, 0.0, 1000.0, "N")
+        check_number("contact_threshold", self.contact_threshold, 0.0, 1000.0, "N")
+        check_number("settle_time", self.settle_time, 0.0, 10.0, "s")
+        check_number("start_duration", self.start_duration, 0.2, 10.0, "s")
+        check_number("start_transfer", self.start_transfer, 0.0, self.start_duration, "s", open_low=True)
+        check_number("hold_time", self.hold_time, 0.0, 30.0, "s")
+        if self.stop_step_length is not None:
+            check_number("stop_step_length", self.stop_step_length, -0.3, 0.6, "m")
+        for name, allowed in (
+            ("first_stance", SIDES),
+            ("velocity_policy", ("thesis", "measured")),
+            ("stop_policy", ("thesis", "measured")),
+            ("controller", ("qp", "pinv")),
+            ("load_feedforward", ("lipm", "gravity", "none")),
+            ("base_state", ("truth", "estimated")),
+        ):
+            if getattr(self, name) not in allowed:
+                raise WalkingParameterError(
+                    f"{name} must be one of {allowed}, got {getattr(self, name)!r}"
+                )
+        if self.controller == "qp" and self.qp_solver not in available_solvers():
+            raise WalkingParameterError(
+                f"qp_solver must be one of the installed solvers {available_solvers()}, "
+                f"got {self.qp_solver!r}"
+            )
+        if self.zmp_constraint and self.controller != "qp":
+            raise WalkingParameterError("zmp_constraint must be False unless controller is 'qp'")
+        for name in ("step_length_bounds", "step_width_bounds"):
+            b = getattr(self, name)
+            if b is not None:
+                ok = isinstance(b, tuple | list) and len(b) == 2
+                if not ok or not all(math.isfinite(v) for v in b) or not (b[0] <= b[1]):
+                    raise WalkingParameterError(
+                        f"{name} must be None or a pair (lower, upper) of finite numbers with "
+                        f"lower <= upper [m], got {b!r}"
+                    )
+                object.__setattr__(self, name, (float(b[0]), float(b[1])))
+        if self.step_width_bounds is not None and self.step_width_bounds[0] < 0.0:
+            raise WalkingParameterError(
+                f"step_width_bounds must have lower >= 0 [m], got {self.step_width_bounds!r}"
+            )
+        try:
+            self.wbc_parameters()
+        except ValueError as exc:  # e.g. gain_time: K δt < 2 for every WBC gain K
+            raise WalkingParameterError(str(exc)) from exc
+
+    def gait(self, com_height: float, policy: str | None = None) -> GaitParameters:
+        """The planner's gait for a LIPM of height ``com_height`` [m] (landing on z = 0)."""
+        return GaitParameters(
+            period=self.period,
+            double_support_ratio=self.double_support_ratio,
+            single_support_length=self.single_support_length,
+            swing_height=self.swing_height,
+            n_preview=self.n_preview,
+            com_height=com_height,
+            step_length=self.step_length,
+            step_width=self.step_width,
+            velocity_policy=policy or self.velocity_policy,
+            landing_height=0.0,
+            step_length_bounds=self.step_length_bounds,
+            step_width_bounds=self.step_width_bounds,
+        )
+
+    def wbc_parameters(self) -> WbcParameters:
+        """Gains and settings of the whole-body controller at this control rate."""
+        return WbcParameters(
+            gain_time=self.gain_time,
+            control_period=1.0 / self.control_rate,
+            solver=self.qp_solver,
+            damping=self.qp_damping,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as a JSON-ready dict."""
+        return asdict(self)
+
+    @property
+    def swing_duration(self) -> float:
+        """T (1 - r) [s]."""
+        return self.period * (1.0 - self.double_support_ratio)

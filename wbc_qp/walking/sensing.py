@@ -1,0 +1,47 @@
+"""The ZMP of the feet's force-torque sensors (thesis 2.1), from the wrenches in the sole frames.
+
+With the ground reaction force ``f`` and moment ``τ`` about the sole frame origin (which lies in
+the sole plane), both in the sole frame, the foot's ZMP (centre of pressure) in the sole plane is
+
+    p = (-τ_y / f_z, τ_x / f_z, 0),
+
+the moment-free point of (2.1); in the world it is ``R_sole p + p_sole``. The combined ZMP of the
+double support is the normal-force weighted mean of the feet in contact,
+``(f_zL p_L + f_zR p_R) / (f_zL + f_zR)``. A foot is in contact when its normal force exceeds
+the threshold.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["FootZmp", "feet_zmp"]
+
+
+class FootZmp(NamedTuple):
+    """Per-foot normal forces (2,) [N], contact flags (2,), combined ZMP (3,) [m] (world; the
+    midpoint of the soles when no foot is in contact: check ``contact.any()``)."""
+
+    normal_force: np.ndarray
+    contact: np.ndarray
+    zmp: np.ndarray
+
+
+def feet_zmp(
+    wrenches: np.ndarray, rotations: np.ndarray, positions: np.ndarray, threshold: float
+) -> FootZmp:
+    """ZMP (2.1) of two feet from their wrenches (2, 6) in the sole frames, the sole frames'
+    world rotations (2, 3, 3) and origins (2, 3) [m], and the contact ``threshold`` [N]."""
+    fz = wrenches[:, 2]
+    contact = fz > threshold
+    inv = contact / np.maximum(fz, 1e-9)
+    local = np.zeros((2, 3))
+    local[:, 0] = -wrenches[:, 4] * inv
+    local[:, 1] = wrenches[:, 3] * inv
+    foot = positions + np.einsum("kij,kj->ki", rotations, local)
+    weight = fz * contact
+    total = float(weight.sum())
+    zmp = weight @ foot / total if total > 0.0 else 0.5 * (positions[0] + positions[1])
+    return FootZmp(fz, contact, zmp)

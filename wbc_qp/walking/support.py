@@ -1,0 +1,84 @@
+"""Support-polygon margins of a ZMP (the fall criterion and the ZMP-margin metric of a walk).
+
+Pure geometry on the feet's contact corners in the world xy plane (convex hull of the corners of
+the feet in contact); exact and vectorised, no hull construction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["polygon_margin", "polygon_margins", "rectangle_margins"]
+
+_PAIRS = {k: np.triu_indices(k, 1) for k in (2, 3, 4, 8)}
+
+
+def polygon_margins(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """Signed distances [m] of ``queries`` (m, 2) to the boundary of the convex hull of ``points``.
+
+    Positive inside (distance to the nearest edge), negative outside (minus the distance to the
+    hull), ``-inf`` for no points. With the support function h(u) = max_s u·s of the points, the
+    margin is min over unit u of h(u) - u·q: inside, the minimum is at an outward edge normal of
+    the hull, and every hull edge joins two of the points, so the normals of all point pairs
+    contain it (other directions give larger values); outside, it is at the direction from the
+    nearest hull point to q, an edge normal or a vertex-to-q direction, which are added for the
+    queries found outside. Exact, vectorised, no hull construction.
+    """
+    pts = np.asarray(points, dtype=float)
+    q = np.asarray(queries, dtype=float).reshape(-1, 2)
+    k = pts.shape[0]
+    if k == 0:
+        return np.full(q.shape[0], -math.inf)
+    if k == 1:
+        return -np.sqrt(((q - pts[0]) ** 2).sum(axis=1))
+    i, j = _PAIRS[k] if k in _PAIRS else np.triu_indices(k, 1)
+    e = pts[j] - pts[i]
+    n = np.empty((2 * e.shape[0], 2))
+    n[: e.shape[0], 0] = e[:, 1]
+    n[: e.shape[0], 1] = -e[:, 0]
+    n[: e.shape[0]] /= np.maximum(np.sqrt((e * e).sum(axis=1)), 1e-15)[:, None]
+    n[e.shape[0] :] = -n[: e.shape[0]]
+    h = (pts @ n.T).max(axis=0)
+    out = (h[:, None] - n @ q.T).min(axis=0)
+    for r in np.flatnonzero(out < 0.0):
+        rel = q[r] - pts
+        dist = np.sqrt((rel * rel).sum(axis=1))
+        far = dist > 1e-15
+        if not far.all():  # q is one of the points: on the boundary
+            out[r] = 0.0
+            continue
+        u = rel / dist[:, None]
+        out[r] = min(out[r], float(((pts @ u.T).max(axis=0) - u @ q[r]).min()))
+    return out
+
+
+def rectangle_margins(corners: np.ndarray, queries: np.ndarray) -> list[float]:
+    """:func:`polygon_margins` for a rectangle given by its corners (4, 2) in the order
+    (+x, +y), (-x, +y), (-x, -y), (+x, -y) of its own axes (the single-support foot box).
+
+    In the rectangle's frame, inside: min(a - |u|, b - |v|); outside: minus the distance
+    hypot(max(|u| - a, 0), max(|v| - b, 0)). Plain floats: the common case of every tick.
+    """
+    (x0, y0), (x1, y1), (x2, y2), _ = corners.tolist()
+    ax, ay = x0 - x1, y0 - y1  # 2a along the box x axis
+    bx, by = x1 - x2, y1 - y2  # 2b along the box y axis
+    la, lb = math.hypot(ax, ay), math.hypot(bx, by)
+    ax, ay, bx, by = ax / la, ay / la, bx / lb, by / lb
+    cx, cy = 0.5 * (x0 + x2), 0.5 * (y0 + y2)
+    a, b = 0.5 * la, 0.5 * lb
+    out = []
+    for qx, qy in queries.tolist():
+        u = abs(ax * (qx - cx) + ay * (qy - cy)) - a
+        v = abs(bx * (qx - cx) + by * (qy - cy)) - b
+        if u <= 0.0 and v <= 0.0:
+            out.append(-max(u, v))
+        else:
+            out.append(-math.hypot(max(u, 0.0), max(v, 0.0)))
+    return out
+
+
+def polygon_margin(points: np.ndarray, p: np.ndarray) -> float:
+    """:func:`polygon_margins` of one point ``p`` (2,) [m]."""
+    return float(polygon_margins(points, np.asarray(p, dtype=float).reshape(1, 2))[0])
