@@ -13,6 +13,7 @@ pseudo-inverse baseline, :class:`QpSolver`, :class:`ZmpConstraint`, :class:`Stab
 
 from .configuration import Configuration, other_side, parse_support, stance_fixed_configuration
 from .controller import WbcOutput, WbcParameters, WbcStats, WbcTargets, WholeBodyController
+from .estimation import BaseStateEstimator, EstimatedState, EstimatorInputError, EstimatorParameters
 from .exceptions import QpSolveError, SingularJacobianError, WbcInputError
 from .jacobians import (
     StanceJacobians,
@@ -32,10 +33,14 @@ from .tasks import ComTask, Objective, OrientationTask, PositionTask, Task
 from .zmp_constraint import FootRectangle, ZmpConstraint, convex_hull, halfplanes
 
 __all__ = [
+    "BaseStateEstimator",
     "Bounds",
     "ComTask",
     "Configuration",
     "Constraint",
+    "EstimatedState",
+    "EstimatorInputError",
+    "EstimatorParameters",
     "FootRectangle",
     "JointLimits",
     "Objective",
