@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from sim.imu import ImuNoise, NoisyImu
 from sim.sensors import FootForceTorque, FootSensorParams
 from sim.state import StateMap
 from wbc_qp.walking import JointCommand, Measurement
@@ -38,6 +39,7 @@ class MujocoPlant:
         pin_model: the controller's Pinocchio model of the same robot (joint order by name).
         base_body: name of the base (torso) body.
         sensors: F/T noise settings (seeded).
+        imu: IMU noise and bias (seeded, :class:`sim.imu.ImuNoise`); None: exact readings.
     """
 
     def __init__(
@@ -46,12 +48,14 @@ class MujocoPlant:
         pin_model: pin.Model,
         base_body: str = "base",
         sensors: FootSensorParams | None = None,
+        imu: ImuNoise | None = None,
     ) -> None:
         self.model = m = model
         self.pin_model = pin_model
         self.data = mujoco.MjData(m)
         self.state_map = StateMap(m, pin_model)
         self.sensors = FootForceTorque(m, sensors)
+        self.imu = NoisyImu(imu) if imu is not None and not imu.noiseless else None
         self.base_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, base_body)
         if self.base_id < 0:
             raise PlantError(f"model: no base body named {base_body!r}")
@@ -103,12 +107,15 @@ class MujocoPlant:
         w = self._wrenches
         w[:, 0:3] = -raw[:, 0, :]
         w[:, 3:6] = -raw[:, 1, :]
+        quat, gyro = np.array([q[6], q[3], q[4], q[5]]), v[3:6]
+        if self.imu is not None and noise:
+            quat, gyro = self.imu.measure(quat, gyro)
         return Measurement(
             t=float(d.time),
             q=q[7:],
             v=v[6:],
-            imu_orientation=np.array([q[6], q[3], q[4], q[5]]),
-            imu_angular_velocity=v[3:6],
+            imu_orientation=quat,
+            imu_angular_velocity=gyro,
             foot_wrenches=w.copy(),
             base_position=q[0:3],
             base_linear_velocity=d.qvel[0:3].copy(),

@@ -99,6 +99,7 @@ class WalkRecorder:
         self.margin_min_filtered = math.inf
         self.no_contact_ticks = 0
         self.ticks = 0
+        self._base_err = [0.0, 0.0, 0.0]  # max, last, sum of squares (controller vs truth)
 
     @property
     def log_interval(self) -> int:
@@ -133,6 +134,10 @@ class WalkRecorder:
                 self.margin_min_filtered = min(self.margin_min_filtered, status.margin_filtered)
             else:
                 self.no_contact_ticks += 1
+        e = status.base_position - self.plant.data.qpos[0:3]
+        err = math.sqrt(float(e @ e))
+        b = self._base_err
+        b[0], b[1], b[2] = max(b[0], err), err, b[2] + err * err
         if self._log.due():
             self._record(status, i_st)
         self.ticks += 1
@@ -187,4 +192,7 @@ class WalkRecorder:
             "tick_us_median": float(np.median(us)) if us.size else math.nan,
             "tick_us_p90": float(np.percentile(us, 90)) if us.size else math.nan,
             "ticks": int(self.ticks),
+            "base_error_max": self._base_err[0],
+            "base_error_final": self._base_err[1],
+            "base_error_rms": math.sqrt(self._base_err[2] / self.ticks) if self.ticks else math.nan,
         }

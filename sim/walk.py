@@ -89,6 +89,7 @@ import numpy as np
 
 from lipm_opt.reference import LipmReference, hold_reference, start_reference
 from sim.episode import Episode, Hook
+from sim.imu import ImuNoise
 from sim.monitor import FallCause, FallMonitor
 from sim.plant import MujocoPlant
 from sim.recorder import WalkRecorder
@@ -139,12 +140,18 @@ class WalkParameters(WalkingParameters):
     gains, phases; see there) plus the simulation's own settings, SI units.
 
     Sensing and falls
-        ``ft_force_noise`` [N], ``ft_torque_noise`` [N m] (Gaussian, ``seed``);
+        ``ft_force_noise`` [N], ``ft_torque_noise`` [N m] (Gaussian, ``seed``); IMU
+        ``imu_orientation_noise`` [rad] (random rotation per reading), ``imu_gyro_noise``
+        [rad/s] and a constant ``imu_gyro_bias`` (3,) [rad/s] (:class:`sim.imu.ImuNoise`, seeded
+        by ``seed``), which matter with ``base_state="estimated"``;
         ``fall_base_height`` [m]; ``zmp_grace_time`` [s]; ``log_rate`` [Hz] of the recorded series.
     """
 
     ft_force_noise: float = 0.0
     ft_torque_noise: float = 0.0
+    imu_orientation_noise: float = 0.0
+    imu_gyro_noise: float = 0.0
+    imu_gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
     seed: int = 0
     fall_base_height: float = 0.5
     zmp_grace_time: float = 0.2
@@ -154,6 +161,14 @@ class WalkParameters(WalkingParameters):
         super().__post_init__()
         check_number("ft_force_noise", self.ft_force_noise, 0.0, 100.0, "N")
         check_number("ft_torque_noise", self.ft_torque_noise, 0.0, 10.0, "N m")
+        check_number("imu_orientation_noise", self.imu_orientation_noise, 0.0, 0.1, "rad")
+        check_number("imu_gyro_noise", self.imu_gyro_noise, 0.0, 1.0, "rad/s")
+        b = self.imu_gyro_bias
+        if not (isinstance(b, tuple | list) and len(b) == 3):
+            raise WalkParameterError(f"imu_gyro_bias must be 3 numbers [rad/s], got {b!r}")
+        for i, value in enumerate(b):
+            check_number(f"imu_gyro_bias[{i}]", value, -0.1, 0.1, "rad/s")
+        object.__setattr__(self, "imu_gyro_bias", tuple(float(x) for x in b))
         check_number("fall_base_height", self.fall_base_height, 0.0, 0.75, "m", open_low=True)
         check_number("zmp_grace_time", self.zmp_grace_time, 0.0, 5.0, "s")
         check_number("log_rate", self.log_rate, 1.0, self.control_rate, "Hz")
@@ -241,6 +256,14 @@ class WalkReport:
             f"  ZMP margin min       {f('zmp_margin_min', mm)} mm (raw F/T), "
             f"{f('zmp_margin_min_filtered', mm)} mm (filtered)",
             f"  swing RMS error      {f('swing_rms', mm)} mm",
+            *(
+                [
+                    f"  base estimate        error max {f('base_error_max', mm)} mm, final "
+                    f"{f('base_error_final', mm)} mm, RMS {f('base_error_rms', mm)} mm"
+                ]
+                if p.base_state == "estimated"
+                else []
+            ),
             f"  tick                 median {f('tick_us_median', 1.0, '.0f')} µs, "
             f"p90 {f('tick_us_p90', 1.0, '.0f')} µs; QP fallbacks {m.get('qp_fallbacks', 0)}",
         ]
@@ -331,7 +354,8 @@ class WalkSimulation:
         sensors = FootSensorParams(
             force_noise_std=p.ft_force_noise, torque_noise_std=p.ft_torque_noise, seed=p.seed
         )
-        self.plant = MujocoPlant(m, load_pinocchio(), "base", sensors)
+        imu = ImuNoise(p.imu_orientation_noise, p.imu_gyro_noise, p.imu_gyro_bias, p.seed)
+        self.plant = MujocoPlant(m, load_pinocchio(), "base", sensors, imu)
         self.robot = bundled_robot(m, self.plant)
         self.controller = WalkingController(self.robot, p, self.plant.measure(noise=False))
         self.monitor = FallMonitor(
@@ -534,6 +558,10 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         "zmp_constraint": args.zmp_constraint,
         "load_feedforward": args.load_feedforward,
         "stop": not args.no_stop,
+        "base_state": args.base_state,
+        "imu_orientation_noise": args.imu_noise,
+        "imu_gyro_noise": args.gyro_noise,
+        "imu_gyro_bias": tuple(args.gyro_bias),
     }
     if args.turn:
         kw["turn_per_step"] = math.radians(args.turn)
@@ -608,6 +636,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "gravity only, or none (the thesis' plain q + δq)",
     )  # fmt: skip
     p.add_argument("--no-stop", action="store_true", help="end after the last step, no stop step")
+    p.add_argument(
+        "--base-state", choices=("truth", "estimated"), default=d.base_state,
+        help="floating base for the controller: the simulator's ground truth (default) or the "
+        "estimator (IMU orientation + stance-leg odometry)",
+    )  # fmt: skip
+    p.add_argument(
+        "--imu-noise", type=number_arg(float, "--imu-noise"), default=0.0, metavar="RAD",
+        help="IMU orientation noise std [rad] (0)",
+    )  # fmt: skip
+    p.add_argument(
+        "--gyro-noise", type=number_arg(float, "--gyro-noise"), default=0.0, metavar="RAD_S",
+        help="gyro noise std [rad/s] (0)",
+    )  # fmt: skip
+    p.add_argument(
+        "--gyro-bias", type=number_arg(float, "--gyro-bias"), nargs=3, default=(0.0, 0.0, 0.0),
+        metavar=("BX", "BY", "BZ"), help="constant gyro bias [rad/s] (0 0 0)",
+    )  # fmt: skip
 
 
 def main(args: argparse.Namespace) -> int:

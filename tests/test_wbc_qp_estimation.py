@@ -321,7 +321,7 @@ def walk_errors() -> dict[str, dict[str, float]]:
     q, v = sim.state_map.read(sim.data)
     runs = {}
     for name, (p, noise) in WALK_CASES.items():
-        est = BaseStateEstimator(sim.pin_model, SOLES, p)
+        est = BaseStateEstimator(sim.plant.pin_model, SOLES, p)
         est.reset(q, v, t=float(sim.data.time))
         runs[name] = (est, NoisyImu(noise) if noise is not None else None)
     pos_err: dict[str, list[np.ndarray]] = {n: [] for n in runs}

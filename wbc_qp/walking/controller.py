@@ -594,5 +594,6 @@ class WalkingController:
         st.zmp_ref, st.zmp_raw, st.zmp_filtered = p_ref, zmp_raw, zmp_f
         st.contact, st.swing_ref = contact, swing_pos
         st.margin, st.margin_filtered = margin, margin_f
+        st.base_position = q[0:3]
         st.active = True
         return self._command

@@ -90,6 +90,8 @@ class ControllerStatus:
     #: inside; -inf with no foot in contact).
     margin: float = math.inf
     margin_filtered: float = math.inf
+    #: Base position [m] the controller used (ground truth or its estimate).
+    base_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
     #: The controller computed this tick's command (False before the first tick and at the end).
     active: bool = False
 
