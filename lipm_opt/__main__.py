@@ -1,5 +1,7 @@
 """Command line: ``python -m lipm_opt period ...`` (case I), ``python -m lipm_opt step ...`` (case II).
 
+``python -m lipm_opt codegen --out DIR`` writes the planner as C (:mod:`lipm_opt.codegen`).
+
 Both print a readable summary, or JSON with ``--json``; ``--plot FILE.png`` draws figures 2.8/2.9
 (period) or 4.9/4.10 (step).
 """
@@ -13,6 +15,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .codegen import add_parser as add_codegen_parser
+from .codegen import run_cli as run_codegen
 from .errors import InvalidParameterError, PlanningError
 from .lipm import Lipm
 from .period import solve_period
@@ -72,6 +76,7 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--stop", action="store_true", help="plan the final stopping step")
     st.add_argument("--json", action="store_true", help="print JSON")
     st.add_argument("--plot", metavar="FILE.png", help="write figures 4.9 / 4.10")
+    add_codegen_parser(sub)
     return p
 
 
@@ -175,7 +180,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0 ok, 1 no solution, 2 bad input)."""
     args = _parser().parse_args(argv)
     try:
-        out = _period(args) if args.command == "period" else _step(args)
+        if args.command == "codegen":
+            out = run_codegen(args)
+        else:
+            out = _period(args) if args.command == "period" else _step(args)
     except InvalidParameterError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -824,6 +824,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--case1-grid", default="240", metavar="N", help=f"case I scan periods, 3..{MAX_GRID}"
     )
+    p.add_argument("--json", action="store_true", help="print JSON")
 
 
 def _cli_int(flag: str, text: str, low: int, high: int, what: str) -> int:
