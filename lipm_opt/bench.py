@@ -3,6 +3,8 @@
 Prints a table (median and 90th percentile per call, over at least 1000 calls after a warm-up
 that builds the cached CasADi Functions) and writes the same figures as JSON. Targets (issue 2,
 section 9): case II 2D replan <= 50 µs, case I all roots <= 1 ms, CoM at 1000 instants <= 200 µs.
+The rows "C: ..." time the generated C planner (:mod:`lipm_opt.codegen`, issue 14: replan <= 2 µs,
+case I all roots <= 50 µs, CoM at one instant <= 0.5 µs) in a C loop compiled with -O2.
 If ``pydrake`` is importable its ``ZmpPlanner`` runs on the same ZMP for comparison; otherwise
 that row is skipped with a note.
 """
@@ -213,6 +215,10 @@ def run(calls: int = 2000, seed: int = 0) -> dict[str, object]:
     build_case1 = (time.perf_counter() - t) * 1e6
     rows["symbolic build: case I Functions, n=4 (once)"] = {"median_us": build_case1, "calls": 1}
     rows["Drake ZmpPlanner.Plan(), 4 steps"] = _drake_row(calls)
+    # The generated C planner (issue 14), timed in a C loop compiled with -O2.
+    from .codegen import c_bench_rows
+
+    rows.update(c_bench_rows(calls))
     return {
         "benchmark": "lipm_opt",
         "python": sys.version.split()[0],
@@ -235,10 +241,9 @@ def _table(result: dict[str, object]) -> str:
         target = row.get("target_us")
         ok = "" if target is None else ("yes" if row["median_us"] <= target else "NO")
         p90 = row.get("p90_us", math.nan)
-        tgt = "" if target is None else f"{target:.0f}"
-        lines.append(
-            f"{name:<56} {row['median_us']:>10.1f} {p90:>10.1f} {tgt:>10} {ok:>4} {row['calls']:>6}"
-        )
+        tgt = "" if target is None else f"{target:g}"
+        med, p90s = (f"{v:.1f}" if not v < 10 else f"{v:.3g}" for v in (row["median_us"], p90))
+        lines.append(f"{name:<56} {med:>10} {p90s:>10} {tgt:>10} {ok:>4} {row['calls']:>6}")
     return "\n".join(lines)
 
 
