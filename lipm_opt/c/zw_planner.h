@@ -9,7 +9,7 @@
  *
  * Memory: nothing allocates. Every work array is a stack array of compile-time size
  * (the *_SZ_ARG/_SZ_RES/_SZ_IW/_SZ_W macros of zw_generated.h); a zw_step_plan is a plain struct
- * of sizeof(zw_step_plan) bytes (ZW_PLAN_SIZE + ZW_SWING_SIZE + 8 ZW_N_STEPS + 16 doubles).
+ * of ZW_PLAN_SIZE + ZW_SWING_SIZE + 4 ZW_N_STEPS + 13 doubles (n = 3: 268 doubles, 2.1 kB).
  * The functions are reentrant (no global state) and may run in a real-time thread.
  *
  * Status codes: 0 ok; > 0 a planning failure with valid input (ZW_NO_ROOT, ZW_NO_FEASIBLE_ROOT);
