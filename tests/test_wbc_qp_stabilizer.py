@@ -111,7 +111,39 @@ def test_gain_validation() -> None:
     with pytest.raises(WbcInputError, match="k_x > k_zx"):
         StabilizerGains(k_x=5.0, k_zx=5.0)
     with pytest.raises(WbcInputError, match="k_y > k_zy"):
+        StabilizerGains(k_zy=100.0)
+    with pytest.raises(WbcInputError, match=r"k_zy must be a finite real number in \(0, 10000\] 1/s"):
         StabilizerGains(k_zy=-1.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"k_x": "150"}, {"k_x": True}, {"k_y": None}, {"k_zx": float("nan")}, {"k_x": 1e308}]
+)
+def test_gains_reject_non_numbers_booleans_and_huge(kwargs: dict) -> None:
+    name = next(iter(kwargs))
+    with pytest.raises(WbcInputError, match=rf"^{name} must be a finite real number in \(0, 10000\]"):
+        StabilizerGains(**kwargs)
+
+
+def test_command_is_4_10_corrected_and_rejects_scalars_and_shapes() -> None:
+    """Each argument must be an (x, y) pair: scalars used to broadcast, (5, 2) arrays passed."""
+    stab = Stabilizer()
+    rng = np.random.default_rng(3)
+    args = [rng.normal(0.0, 0.05, 2) for _ in range(5)]
+    com_ref, vel_ref, zmp_ref, com, zmp = args
+    expected = (
+        vel_ref + np.array([150.0, 100.0]) * (com_ref - com) - np.array([5.0, 10.0]) * (zmp_ref - zmp)
+    )
+    np.testing.assert_allclose(stab.command(*args), expected, rtol=0.0, atol=1e-15)
+    names = ("com_ref", "com_velocity_ref", "zmp_ref", "com", "zmp")
+    for bad in (0.1, np.zeros((5, 2)), np.zeros(3), "ab", [np.nan, 0.0], None):
+        for k, name in enumerate(names):
+            trial = list(args)
+            trial[k] = bad
+            with pytest.raises(WbcInputError, match=rf"^{name} must be a finite \(x, y\) array"):
+                stab.command(*trial)
+    with pytest.raises(WbcInputError, match="overflowed"):
+        stab.command(np.array([1e307, 0.0]), vel_ref, zmp_ref, np.array([-1e307, 0.0]), zmp)
 
 
 def test_butterworth_is_4_17_at_100_hz() -> None:
@@ -141,8 +173,51 @@ def test_low_pass_rejects_bad_parameters() -> None:
         ZmpLowPass(cutoff_hz=600.0, rate_hz=1000.0)
     with pytest.raises(WbcInputError, match="rate_hz"):
         ZmpLowPass(rate_hz=0.0)
-    with pytest.raises(WbcInputError, match="x must be finite"):
+    with pytest.raises(WbcInputError, match=r"^x must be a finite array of shape \(2,\)"):
         ZmpLowPass().update(np.array([np.nan, 0.0]))
+    with pytest.raises(WbcInputError, match=r"^x must be a finite array of shape \(2,\)"):
+        ZmpLowPass().update(0.3)
+    with pytest.raises(
+        WbcInputError, match=r"^cutoff_hz must be a finite real number in \[0.1, 500\) Hz"
+    ):
+        ZmpLowPass(cutoff_hz=1e-300)  # was a LinAlgError
+    for kwargs, name in (
+        ({"order": 17}, "order"),
+        ({"order": 2.0}, "order"),
+        ({"order": True}, "order"),
+        ({"channels": 0}, "channels"),
+        ({"rate_hz": 1e308}, "rate_hz"),
+        ({"rate_hz": "1000"}, "rate_hz"),
+        ({"cutoff_hz": True}, "cutoff_hz"),
+    ):
+        with pytest.raises(WbcInputError, match=f"^{name} must be"):
+            ZmpLowPass(**kwargs)
+
+
+@pytest.mark.parametrize("order", range(2, 17))
+def test_low_pass_sections_match_sosfilt_and_stay_stable(order: int) -> None:
+    """Orders 2 to 16 against scipy.signal.sosfilt on a unit step and on random input; the old
+    transfer-function form diverged to 1e43 at order 10 and gave NaN at 16 (5 Hz, 1 kHz)."""
+    rate, fc = 1000.0, 5.0
+    f = ZmpLowPass(cutoff_hz=fc, rate_hz=rate, order=order)
+    n = 3000
+    step = np.zeros((n, 2))
+    step[10:] = [1.0, -2.0]
+    ours = np.array([f.update(xi) for xi in step])
+    sos = scipy.signal.butter(order, fc, fs=rate, output="sos")
+    ref = np.column_stack([scipy.signal.sosfilt(sos, step[:, i]) for i in range(2)])
+    assert np.abs(ours - ref).max() <= 1e-12
+    assert np.abs(ours[-1] - [1.0, -2.0]).max() <= 1e-3  # settled (slow ringing at order 16)
+    dc = np.prod(f.sos[:, :3].sum(axis=1) / f.sos[:, 3:].sum(axis=1))  # H(z = 1)
+    assert abs(dc - 1.0) <= 1e-12
+    assert np.abs(ours).max() <= 2.5  # Butterworth step overshoot is < 20 % at order 16
+    g = ZmpLowPass(cutoff_hz=fc, rate_hz=rate, order=order)
+    rng = np.random.default_rng(order)
+    x = rng.normal(0.0, 0.02, (800, 2)) + 0.1
+    ours = np.array([g.update(xi) for xi in x])
+    zi = scipy.signal.sosfilt_zi(sos)
+    ref = np.column_stack([scipy.signal.sosfilt(sos, x[:, i], zi=zi * x[0, i])[0] for i in range(2)])
+    assert np.abs(ours - ref).max() <= 1e-12
 
 
 def test_stance_ankle_compensator_makes_the_sole_horizontal() -> None:

@@ -13,7 +13,10 @@ against +1.67 ± 21.9j as printed.
 
 **ZMP low-pass.** (4.17) is the 2nd-order Butterworth ``scipy.signal.butter(2, 0.1)`` (5 Hz at
 100 Hz, printed with s for z). :class:`ZmpLowPass` designs it at the control rate for a given cutoff
-and keeps the filter state between ticks (direct form II transposed, scipy's ``lfilter`` recursion).
+and order, in second-order sections (``butter(..., output="sos")``), and keeps the filter state
+between ticks: the per-section direct form II transposed recursion of ``scipy.signal.sosfilt``.
+The transfer-function form (one polynomial ratio, ``lfilter``) loses stability at high order (order
+10 at 5 Hz / 1 kHz diverges); the sections are stable at every order 1 to 16.
 
 **Stance-ankle compensator (4.14).** Adds to the stance ankle pitch/roll references the angles that
 turn the stance sole back to horizontal (its normal along world z) with the shank where it is.
@@ -21,19 +24,83 @@ turn the stance sole back to horizontal (its normal along world z) with the shan
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from numbers import Integral, Real
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import scipy.signal
 
 from .configuration import Configuration
-from .exceptions import WbcInputError, check_finite_vector, check_positive
+from .exceptions import WbcInputError, check_positive
+
+MAX_GAIN = 1.0e4
+"""Upper bound of every stabilizer gain [1/s] (table 4.6 uses 5 to 150)."""
+MAX_ORDER = 16
+"""Highest low-pass order (the sections are checked stable up to it)."""
+MAX_CHANNELS = 64
+"""Most signals one :class:`ZmpLowPass` filters."""
+RATE_RANGE_HZ = (1.0, 1.0e6)
+"""Allowed control rate of :class:`ZmpLowPass` [Hz]."""
+MIN_CUTOFF_FRACTION = 1.0e-4
+"""Lowest cutoff as a fraction of the rate: below it the DC gain of the sections drifts > 1e-9."""
+
+
+def _real(
+    name: str,
+    value: Any,
+    low: float,
+    high: float,
+    unit: str,
+    *,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> float:
+    """``value`` as float if it is a real number (not bool, not str) in the interval, else raise."""
+    lo_b, hi_b = "(" if low_open else "[", ")" if high_open else "]"
+    allowed = f"a finite real number in {lo_b}{low:g}, {high:g}{hi_b} {unit}".rstrip()
+    if isinstance(value, bool | np.bool_) or not isinstance(value, Real):
+        raise WbcInputError(f"{name} must be {allowed}, got {value!r}")
+    v = float(value)
+    if not (
+        math.isfinite(v)
+        and (v > low if low_open else v >= low)
+        and (v < high if high_open else v <= high)
+    ):
+        raise WbcInputError(f"{name} must be {allowed}, got {value!r}")
+    return v
+
+
+def _integer(name: str, value: Any, low: int, high: int) -> int:
+    if isinstance(value, bool | np.bool_) or not isinstance(value, Integral) or not low <= value <= high:
+        raise WbcInputError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+    return int(value)
+
+
+def _vector(name: str, value: Any, size: int, what: str = "") -> np.ndarray:
+    """``value`` as a finite float array of shape (size,); scalars and other shapes raise."""
+    allowed = f"a finite {what}array of shape ({size},)"
+    if isinstance(value, str | bytes):
+        raise WbcInputError(f"{name} must be {allowed}, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise WbcInputError(f"{name} must be {allowed}, got {value!r}") from None
+    if arr.shape != (size,) or not np.isfinite(arr).all():
+        raise WbcInputError(f"{name} must be {allowed}, got shape {arr.shape}: {value!r}")
+    return arr
+
+
+def _xy(name: str, value: Any) -> np.ndarray:
+    return _vector(name, value, 2, "(x, y) ")
 
 
 @dataclass(frozen=True)
 class StabilizerGains:
-    """Stabilizer gains [1/s], table 4.6; stability needs k_x > k_zx > 0 and k_y > k_zy > 0."""
+    """Stabilizer gains [1/s], table 4.6; each a real number in (0, 1e4] 1/s, and stability needs
+    k_x > k_zx > 0 and k_y > k_zy > 0."""
 
     k_x: float = 150.0
     k_y: float = 100.0
@@ -41,9 +108,12 @@ class StabilizerGains:
     k_zy: float = 10.0
 
     def __post_init__(self) -> None:
+        for name in ("k_x", "k_y", "k_zx", "k_zy"):
+            v = _real(name, getattr(self, name), 0.0, MAX_GAIN, "1/s", low_open=True)
+            object.__setattr__(self, name, v)
         for c, z in (("k_x", "k_zx"), ("k_y", "k_zy")):
             kc, kz = getattr(self, c), getattr(self, z)
-            if not (np.isfinite(kc) and np.isfinite(kz) and kc > kz > 0.0):
+            if not kc > kz:
                 raise WbcInputError(
                     f"stabilizer gains need {c} > {z} > 0 (finite) [1/s], got {c}={kc}, {z}={kz}"
                 )
@@ -67,6 +137,8 @@ class Stabilizer:
     """
 
     def __init__(self, gains: StabilizerGains | None = None, as_printed: bool = False) -> None:
+        if gains is not None and not isinstance(gains, StabilizerGains):
+            raise WbcInputError(f"gains must be a StabilizerGains or None, got {gains!r}")
         self.gains = gains or StabilizerGains()
         g = self.gains
         self._kc = np.array([g.k_x, g.k_y])
@@ -89,13 +161,23 @@ class Stabilizer:
             zmp_ref: replanned ZMP [m].
             com: measured CoM [m].
             zmp: measured (filtered) ZMP [m].
+
+        Each must be a finite array of shape (2,); scalars and other shapes raise
+        :class:`WbcInputError` naming the argument, and so does a non-finite command (overflow).
         """
-        e_c = com_ref - com
-        e_z = zmp_ref - zmp
-        out = com_velocity_ref + self._sign * (self._kc * e_c - self._kz * e_z)
+        com_ref = _xy("com_ref", com_ref)
+        com_velocity_ref = _xy("com_velocity_ref", com_velocity_ref)
+        zmp_ref = _xy("zmp_ref", zmp_ref)
+        com = _xy("com", com)
+        zmp = _xy("zmp", zmp)
+        with np.errstate(over="ignore", invalid="ignore"):
+            e_c = com_ref - com
+            e_z = zmp_ref - zmp
+            out = com_velocity_ref + self._sign * (self._kc * e_c - self._kz * e_z)
         if not np.all(np.isfinite(out)):
             raise WbcInputError(
-                "stabilizer inputs must be finite (com_ref, com_velocity_ref, zmp_ref, com, zmp)"
+                f"the stabilizer command overflowed ({out.tolist()} m/s): the inputs (com_ref, "
+                "com_velocity_ref, zmp_ref, com, zmp) are too large"
             )
         return out
 
@@ -112,51 +194,67 @@ class Stabilizer:
 class ZmpLowPass:
     """Butterworth low-pass of the measured ZMP (4.17), with state, at the control rate.
 
+    Second-order sections (``scipy.signal.butter(order, cutoff_hz, fs=rate_hz, output="sos")``),
+    one direct form II transposed recursion per section per tick, as ``scipy.signal.sosfilt``.
+
     Args:
-        cutoff_hz: cutoff frequency [Hz], in (0, rate_hz/2).
-        rate_hz: sampling (control) rate [Hz].
-        order: filter order (2 in the thesis).
-        channels: number of filtered signals (2: ZMP x, y).
+        cutoff_hz: cutoff frequency [Hz], in [1e-4 rate_hz, rate_hz/2).
+        rate_hz: sampling (control) rate [Hz], in [1, 1e6].
+        order: filter order, an integer in [1, 16] (2 in the thesis).
+        channels: number of filtered signals, an integer in [1, 64] (2: ZMP x, y).
+
+    Attributes:
+        sos: (sections, 6) second-order sections, each (b0, b1, b2, 1, a1, a2).
+        b, a: the same filter as one transfer function (numerator, denominator, a[0] = 1), for
+            reference and comparison with (4.17) only: it is not what runs.
     """
 
     def __init__(
         self, cutoff_hz: float = 5.0, rate_hz: float = 1000.0, order: int = 2, channels: int = 2
     ) -> None:
-        rate = check_positive("rate_hz", rate_hz)
-        fc = check_positive("cutoff_hz", cutoff_hz)
-        if fc >= 0.5 * rate:
-            raise WbcInputError(f"cutoff_hz must be in (0, rate_hz/2) = (0, {0.5 * rate}) Hz, got {fc}")
-        if int(order) != order or order < 1:
-            raise WbcInputError(f"order must be an integer >= 1, got {order}")
-        if int(channels) != channels or channels < 1:
-            raise WbcInputError(f"channels must be an integer >= 1, got {channels}")
-        self.cutoff_hz, self.rate_hz, self.order, self.channels = fc, rate, int(order), int(channels)
-        b, a = scipy.signal.butter(self.order, fc, btype="low", fs=rate)
+        rate = _real("rate_hz", rate_hz, *RATE_RANGE_HZ, "Hz")
+        fc = _real(
+            "cutoff_hz",
+            cutoff_hz,
+            MIN_CUTOFF_FRACTION * rate,
+            0.5 * rate,
+            "Hz (rate_hz/2 excluded)",
+            high_open=True,
+        )
+        order = _integer("order", order, 1, MAX_ORDER)
+        channels = _integer("channels", channels, 1, MAX_CHANNELS)
+        self.cutoff_hz, self.rate_hz, self.order, self.channels = fc, rate, order, channels
+        self.sos: np.ndarray = scipy.signal.butter(order, fc, btype="low", fs=rate, output="sos")
+        b, a = scipy.signal.sos2tf(self.sos)
         self.b: np.ndarray = b / a[0]
         self.a: np.ndarray = a / a[0]
-        self._zi_unit = scipy.signal.lfilter_zi(self.b, self.a)
+        # Per section the recursion coefficients, and the state for a unit input at steady state.
+        self._sections = [tuple(float(c) for c in sec) for sec in self.sos]
+        self._zi_unit = scipy.signal.sosfilt_zi(self.sos)  # (sections, 2)
         self._z: np.ndarray | None = None
 
     def reset(self, value: np.ndarray) -> None:
         """Set the state to steady state at ``value`` (channels,): the output starts there."""
-        v = check_finite_vector("value", value, self.channels)
-        self._z = np.outer(self._zi_unit, v)
+        v = _vector("value", value, self.channels)
+        self._z = self._zi_unit[:, :, None] * v[None, None, :]  # (sections, 2, channels)
 
     def update(self, x: np.ndarray) -> np.ndarray:
         """Filter one sample (channels,) and return the output (channels,).
 
         The first sample after construction initialises the state at steady state on itself.
         """
-        x = check_finite_vector("x", x, self.channels)
+        x = _vector("x", x, self.channels)
         if self._z is None:
             self.reset(x)
-        z, b, a = self._z, self.b, self.a
+        z = self._z
         assert z is not None
-        y = b[0] * x + z[0]
-        n = self.order
-        for i in range(n - 1):
-            z[i] = b[i + 1] * x - a[i + 1] * y + z[i + 1]
-        z[n - 1] = b[n] * x - a[n] * y
+        y = x
+        for k, (b0, b1, b2, _, a1, a2) in enumerate(self._sections):
+            u = y
+            zk = z[k]
+            y = b0 * u + zk[0]
+            zk[0] = b1 * u - a1 * y + zk[1]
+            zk[1] = b2 * u - a2 * y
         return y
 
 
