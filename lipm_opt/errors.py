@@ -27,6 +27,36 @@ __all__ = [
     "scalar_time",
 ]
 
+# Physical ranges of the inputs (SI). A value outside is a typo or a unit mix-up, not a robot: the
+# check raises instead of returning NaN/inf or a plan with footholds kilometres away.
+HEIGHT_RANGE = (0.01, 10.0)
+"""CoM height h_0 [m]: 1 cm to 10 m."""
+GRAVITY_RANGE = (0.1, 100.0)
+"""Gravitational acceleration g [m/s²] (the Moon 1.62, Jupiter 24.8)."""
+PERIOD_RANGE = (0.05, 10.0)
+"""Step period T of case II [s] (and of the constrained solver's period bounds)."""
+SEARCH_RANGE = (0.01, 100.0)
+"""Case I search range for T [s]: below 10 ms the terms of (2.31) cancel (relative noise of
+x_u*(0, T) > 1e-9 m, spurious sign changes near T = 0); above 100 s nobody walks."""
+MAX_POSITION = 1000.0
+"""|position| [m] of any CoM, ZMP or foot coordinate (world frame)."""
+MAX_VELOCITY = 10.0
+"""|velocity| [m/s] of the CoM, the walking speed, the ZMP slope."""
+MAX_LENGTH = 1.0
+"""|length| [m] of a per-step ZMP travel or desired step (d_s, d_ss, Δ, offsets, swing apex)."""
+MAX_STEPS = 200
+"""Most planned steps n: the symbolic build grows as n² (n = 200: about 2 s and 120 MB for case
+II; n = 1000 took 1.6 GB and a minute)."""
+
+
+def _is_real(value: object) -> bool:
+    """True for real numbers (int, float, numpy scalars, 0-d arrays); False for bool and str."""
+    if isinstance(value, bool | np.bool_ | str | bytes):
+        return False
+    if isinstance(value, np.ndarray):
+        return value.ndim == 0 and value.dtype.kind in "iuf"
+    return True
+
 
 class InvalidParameterError(ValueError):
     """A parameter is outside its allowed range, has the wrong shape, or is NaN / inf."""
@@ -102,7 +132,9 @@ class ConstrainedSolveError(PlanningError):
 
 
 def check_finite(name: str, value: float) -> float:
-    """Return ``value`` as float; raise if it is not a finite real number."""
+    """Return ``value`` as float; raise if it is not a finite real number (bool and str rejected)."""
+    if not _is_real(value):
+        raise InvalidParameterError(name, "a finite real number", value)
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -127,6 +159,8 @@ def check_range(
     hi_b = ")" if high_open or math.isinf(high) else "]"
     suffix = f" {unit}" if unit else ""
     allowed = f"a finite number in {lo_b}{low:g}, {high:g}{hi_b}{suffix}"
+    if not _is_real(value):
+        raise InvalidParameterError(name, allowed, value)
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -136,6 +170,24 @@ def check_range(
     if (v < low) or (v > high) or (low_open and v == low) or (high_open and v == high):
         raise InvalidParameterError(name, allowed, value)
     return v
+
+
+def check_zmp_speed(
+    ratio: float, period: float, travel: float, name: str = "double_support_ratio"
+) -> None:
+    """Raise unless the single-support ZMP speed |travel| / (T (1 - r)) is <= MAX_VELOCITY.
+
+    As r -> 1 the single support shrinks to nothing and the ZMP would sweep d_ss in no time: the
+    affine map (2.33) then asks for steps of kilometres (r = 0.999999: Δ = -12467 m).
+    """
+    t_ss = period * (1.0 - ratio)
+    if abs(travel) > MAX_VELOCITY * t_ss:
+        raise InvalidParameterError(
+            name,
+            f"small enough that the single-support ZMP speed |d_ss| / (T (1 - r)) <= "
+            f"{MAX_VELOCITY:g} m/s (here {abs(travel):g} m in {t_ss:.3g} s)",
+            ratio,
+        )
 
 
 def check_int(name: str, value: int, low: int = 1, high: int | None = None) -> int:
@@ -148,14 +200,26 @@ def check_int(name: str, value: int, low: int = 1, high: int | None = None) -> i
     return int(value)
 
 
-def check_vector(name: str, value: object, size: int) -> np.ndarray:
-    """Return ``value`` as a finite float array of shape (size,)."""
+def check_vector(
+    name: str, value: object, size: int, bound: float = math.inf, unit: str = ""
+) -> np.ndarray:
+    """Return ``value`` as a finite float array of shape (size,), each |entry| <= bound.
+
+    Booleans and strings are not numbers here.
+    """
     allowed = f"a sequence of {size} finite numbers"
+    if math.isfinite(bound):
+        allowed += f" in [-{bound:g}, {bound:g}]" + (f" {unit}" if unit else "")
     try:
-        arr = np.asarray(value, dtype=float)
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "iuf" or (
+            isinstance(value, list | tuple) and any(isinstance(v, bool | np.bool_) for v in value)
+        ):
+            raise TypeError
+        arr = raw.astype(float)
     except (TypeError, ValueError):
         raise InvalidParameterError(name, allowed, value) from None
-    if arr.shape != (size,) or not np.isfinite(arr).all():
+    if arr.shape != (size,) or not np.isfinite(arr).all() or np.abs(arr).max() > bound:
         raise InvalidParameterError(name, allowed, value)
     return arr
 

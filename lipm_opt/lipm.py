@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import check_range
+from .errors import GRAVITY_RANGE, HEIGHT_RANGE, check_range
 
 __all__ = ["Lipm"]
 
@@ -21,9 +21,10 @@ class Lipm:
     Parameters
     ----------
     height:
-        Constant CoM height h_0 above the ground [m], > 0.
+        Constant CoM height h_0 above the ground [m], in [0.01, 10] (a physical range: below it
+        ω overflows, e.g. h_0 = 1e-320 gave ω = inf).
     gravity:
-        Gravitational acceleration g [m/s²], > 0.
+        Gravitational acceleration g [m/s²], in [0.1, 100].
     """
 
     height: float
@@ -31,8 +32,8 @@ class Lipm:
     omega: float = field(init=False)
 
     def __post_init__(self) -> None:
-        h = check_range("height", self.height, 0.0, math.inf, low_open=True, unit="m")
-        g = check_range("gravity", self.gravity, 0.0, math.inf, low_open=True, unit="m/s^2")
+        h = check_range("height", self.height, *HEIGHT_RANGE, unit="m")
+        g = check_range("gravity", self.gravity, *GRAVITY_RANGE, unit="m/s^2")
         object.__setattr__(self, "height", h)
         object.__setattr__(self, "gravity", g)
         object.__setattr__(self, "omega", math.sqrt(g / h))

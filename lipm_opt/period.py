@@ -12,6 +12,13 @@ then safeguarded Newton steps with the CasADi derivative inside each bracket; an
 two grid points (the derivative changes sign) is located the same way on the derivative, so two
 close roots or a tangent root are not missed. The feasible period is the smallest root inside
 [T_min, T_max] (the thesis keeps the root below about 2 s, figure 2.8).
+
+Only roots are returned: the residual of (2.31) is evaluated at each candidate and a candidate
+whose |residual| exceeds 1e-9 (1 + |target|) m is dropped and counted
+(``PeriodSolution.rejected``). The search range has a physical floor of 10 ms
+(:data:`lipm_opt.errors.SEARCH_RANGE`): below it the terms of x_u*(0, T) cancel and the scan saw
+about 15 spurious sign changes near T = 0 (``--search 1e-6 20`` returned T = 1.0e-6 s with a
+residual of -0.245 m).
 """
 
 from __future__ import annotations
@@ -28,10 +35,15 @@ from ._fast import BufferedFunction
 from .boundedness import xu_star
 from .com import BoundedCom
 from .errors import (
+    MAX_LENGTH,
+    MAX_POSITION,
+    MAX_STEPS,
+    MAX_VELOCITY,
+    SEARCH_RANGE,
     InvalidParameterError,
     NoFeasibleRootError,
     NoRootError,
-    check_finite,
+    PlanningError,
     check_int,
     check_range,
 )
@@ -125,6 +137,10 @@ class PeriodSolution:
     """T_d = r T [s]."""
     target: float
     """x_c(0) + ẋ_c(0)/ω, the value x_u*(0) must take [m]."""
+    residuals: tuple[float, ...]
+    """x_u*(0, T) - target at each root [m] (each |.| <= 1e-9 (1 + |target|))."""
+    rejected: int
+    """Candidates (scan brackets) dropped because their residual failed that check."""
     t0: float
     """Start time [s]."""
     zmp_trajectory: PiecewiseZmp
@@ -168,21 +184,23 @@ def solve_period(
     lip:
         The pendulum (height, gravity).
     v:
-        Walking speed [m/s]; every step advances the ZMP by d = vT (2.24).
+        Walking speed [m/s] in [-10, 10]; every step advances the ZMP by d = vT (2.24).
     double_support_ratio:
         r = T_d / T in (0, 1).
     single_support_length:
-        d_s, ZMP travel during the single support [m] (2.25).
+        d_s, ZMP travel during the single support [m] (2.25), in [-1, 1].
     n_steps:
-        Number of planned steps n >= 1.
+        Number of planned steps, an integer in [1, 200].
     com_pos, com_vel:
-        Initial CoM x_c(0) [m] and ẋ_c(0) [m/s].
+        Initial CoM x_c(0) [m] in [-1000, 1000] and ẋ_c(0) [m/s] in [-10, 10].
     zmp0, zmp_vel0:
-        Initial ZMP x_zmp(0) [m] and its slope [m/s] (2.6).
+        Initial ZMP x_zmp(0) [m] in [-1000, 1000] and its slope [m/s] in [-10, 10] (2.6).
     period_min, period_max:
-        Feasible window for the returned period [s] (default: the search minimum, and 2 s).
+        Feasible window for the returned period [s] (default: the search minimum, and 2 s), within
+        [0, 100] s.
     search_range:
-        (T_lo, T_hi) [s] in which all roots are returned, 0 < T_lo < T_hi.
+        (T_lo, T_hi) [s] in which all roots are returned, 0.01 <= T_lo < T_hi <= 100 (the floor:
+        module docstring).
     t0:
         Absolute start time of the plan [s].
 
@@ -195,25 +213,32 @@ def solve_period(
     """
     if not isinstance(lip, Lipm):
         raise InvalidParameterError("lip", "a lipm_opt.Lipm", lip)
-    v = check_finite("v", v)
+    v = check_range("v", v, -MAX_VELOCITY, MAX_VELOCITY, unit="m/s")
     r = check_range(
         "double_support_ratio", double_support_ratio, 0.0, 1.0, low_open=True, high_open=True
     )
-    ds = check_finite("single_support_length", single_support_length)
-    n = check_int("n_steps", n_steps, 1)
-    x0 = check_finite("com_pos", com_pos)
-    xd0 = check_finite("com_vel", com_vel)
-    p0 = check_finite("zmp0", zmp0)
-    pv0 = check_finite("zmp_vel0", zmp_vel0)
-    t0 = check_finite("t0", t0)
-    if len(search_range) != 2:
+    ds = check_range("single_support_length", single_support_length, -MAX_LENGTH, MAX_LENGTH, unit="m")
+    n = check_int("n_steps", n_steps, 1, MAX_STEPS)
+    x0 = check_range("com_pos", com_pos, -MAX_POSITION, MAX_POSITION, unit="m")
+    xd0 = check_range("com_vel", com_vel, -MAX_VELOCITY, MAX_VELOCITY, unit="m/s")
+    p0 = check_range("zmp0", zmp0, -MAX_POSITION, MAX_POSITION, unit="m")
+    pv0 = check_range("zmp_vel0", zmp_vel0, -MAX_VELOCITY, MAX_VELOCITY, unit="m/s")
+    t0 = check_range("t0", t0, -1e9, 1e9, unit="s")
+    try:
+        n_range = len(search_range)
+    except TypeError:
+        n_range = -1
+    s_lo, s_hi = SEARCH_RANGE
+    if n_range != 2:
         raise InvalidParameterError(
-            "search_range", "a pair (T_lo, T_hi) with 0 < T_lo < T_hi", search_range
+            "search_range",
+            f"a pair (T_lo, T_hi) with {s_lo:g} <= T_lo < T_hi <= {s_hi:g} s",
+            search_range,
         )
-    lo = check_range("search_range[0]", search_range[0], 0.0, math.inf, low_open=True, unit="s")
-    hi = check_range("search_range[1]", search_range[1], lo, math.inf, low_open=True, unit="s")
-    tmin = lo if period_min is None else check_range("period_min", period_min, 0.0, math.inf, unit="s")
-    tmax = check_range("period_max", period_max, tmin, math.inf, low_open=True, unit="s")
+    lo = check_range("search_range[0]", search_range[0], s_lo, s_hi, high_open=True, unit="s")
+    hi = check_range("search_range[1]", search_range[1], lo, s_hi, low_open=True, unit="s")
+    tmin = lo if period_min is None else check_range("period_min", period_min, 0.0, s_hi, unit="s")
+    tmax = check_range("period_max", period_max, tmin, s_hi, low_open=True, unit="s")
 
     fns = case1_functions(n)
     params = np.array([v, r, ds, lip.omega, p0, pv0])
@@ -225,6 +250,11 @@ def solve_period(
     grid_fn.inputs[0][:] = grid
     grid_fn.inputs[1][:] = params
     xu_grid, dxu_grid = (o.copy() for o in grid_fn())
+    if not (np.isfinite(xu_grid).all() and np.isfinite(dxu_grid).all()):
+        raise PlanningError(
+            f"x_u*(0, T) of (2.31) is not finite on the search range [{lo:g}, {hi:g}] s "
+            f"(omega = {lip.omega:.6g} 1/s): narrow the search range"
+        )
     res = xu_grid - target
 
     scalar = fns.scalar
@@ -259,7 +289,15 @@ def solve_period(
         elif re * res[i] < 0.0:
             roots.append(_safe_newton(f_res, a, te, res[i], re, scale))
             roots.append(_safe_newton(f_res, te, b, re, res[i + 1], scale))
-    roots.sort()
+    # Only roots: the residual of (2.31) is checked at each candidate (a sign change of a
+    # rounding-noise curve, or a bisection that stalled, is not a root).
+    accept = 1e-9 * (1.0 + abs(target))
+    checked = [(t, f_res(t)[0]) for t in roots]
+    kept = [(t, rt) for t, rt in checked if math.isfinite(rt) and abs(rt) <= accept]
+    rejected = len(checked) - len(kept)
+    kept.sort()
+    roots = [t for t, _ in kept]
+    residuals = tuple(float(rt) for _, rt in kept)
 
     if not roots:
         i_max, i_min = int(np.argmax(xu_grid)), int(np.argmin(xu_grid))
@@ -296,6 +334,8 @@ def solve_period(
         step_length=v * period,
         double_support_time=r * period,
         target=target,
+        residuals=residuals,
+        rejected=rejected,
         t0=t0,
         zmp_trajectory=zmp,
         com_trajectory=com,

@@ -17,11 +17,19 @@ Velocity policies (the initial CoM velocity of the reference):
   literal offsets of (4.15) instead (x forward; y toward the swing side), which give Δx ≈ 0.19 m,
   Δy ≈ 0.21 m only at T = 1 s, r = 0.1, d_ss = 0.05 m, h = 0.59 m.
 
-With reach bounds in :class:`GaitParameters` the equal-step solution is kept if inside them;
-otherwise the nearest bound is taken and the remaining boundedness violation is reported in
-``StepPlan.violation`` (``StepPlan.feasible`` False); the reference then starts at the measured
-position with velocity ω (x_u*(0) - x_c(0)). With ``period_bounds`` the period is free too and the
-step comes from :func:`lipm_opt.constrained.solve_constrained` (IPOPT, milliseconds).
+Reach rule (what a user should expect): a plan never puts a foot out of reach. Every planned
+double-support shift obeys |Δx| <= ``GaitParameters.reach[0]`` (0.8 m by default) and |Δy| <=
+``reach[1]`` (0.6 m), and the optional ``step_length_bounds`` / ``step_width_bounds`` inside that.
+The equal-step solution is kept if inside them; otherwise the nearest bound is taken and the
+remaining boundedness violation is reported in ``StepPlan.violation`` with ``StepPlan.feasible``
+False (the state cannot be caught within reach); the reference then starts at the measured
+position with velocity ω (x_u*(0) - x_c(0)). Example: from rest with the CoM at the origin, the
+stance ZMP 0.1 m to its left and ``GaitParameters()`` (measured policy), the unbounded solution is
+a 4.87 m sideways step; the plan now lands 0.6 m to the side and says ``feasible=False``. From rest
+the ``thesis`` policy plans the desired step (0.2 m, 0.2 m), feasible. Inputs have physical ranges
+(:mod:`lipm_opt.errors`: positions within 1 km, velocities within 10 m/s, per-step lengths within
+1 m) and every output is finite or a typed error is raised. With ``period_bounds`` the period is
+free too and the step comes from :func:`lipm_opt.constrained.solve_constrained` (IPOPT, milliseconds).
 
 :func:`plan_stop` ends a walk: one last step whose double support takes the ZMP to the midpoint
 between the stance foot and the landed foot, where it stays; the CoM converges there at rest.
@@ -42,12 +50,21 @@ import numpy as np
 from .com import BoundedCom
 from .constrained import solve_constrained
 from .errors import (
+    GRAVITY_RANGE,
+    HEIGHT_RANGE,
+    MAX_LENGTH,
+    MAX_POSITION,
+    MAX_STEPS,
+    MAX_VELOCITY,
+    PERIOD_RANGE,
     InvalidParameterError,
+    PlanningError,
     check_finite,
     check_int,
     check_range,
     check_side,
     check_vector,
+    check_zmp_speed,
 )
 from .lipm import Lipm
 from .step_length import _cached_model, case2_model, solve_affine
@@ -68,15 +85,17 @@ VelocityPolicy = Literal["measured", "thesis"]
 _SIDES = ("left", "right")
 
 
-def _pair(name: str, value: tuple[float, float] | None, low: float) -> tuple[float, float] | None:
+def _pair(
+    name: str, value: tuple[float, float] | None, low: float, high: float = math.inf, unit: str = "m"
+) -> tuple[float, float] | None:
     if value is None:
         return None
     try:
         lo, hi = value
     except (TypeError, ValueError):
         raise InvalidParameterError(name, "a pair (lower, upper) with lower <= upper", value) from None
-    lo = check_range(f"{name}[0]", lo, low, math.inf)
-    hi = check_range(f"{name}[1]", hi, lo, math.inf)
+    lo = check_range(f"{name}[0]", lo, low, high, unit=unit)
+    hi = check_range(f"{name}[1]", hi, lo, high, unit=unit)
     return lo, hi
 
 
@@ -85,47 +104,63 @@ class GaitParameters:
     """Gait of the replanner (tables 4.1, 4.5; 4.3.1.2), SI units.
 
     The desired step (``step_length``, ``step_width``) is what the ``thesis`` policy plans exactly;
-    it is also the nominal of the constrained variants.
+    it is also the nominal of the constrained variants. Every field has a physical range (stated
+    per field); ``reach`` bounds every planned step (module docstring, "Reach rule").
     """
 
     period: float = 1.0
-    """Step period T [s], > 0."""
+    """Step period T [s], in [0.05, 10]."""
     double_support_ratio: float = 0.1
-    """r = T_ds / T, in (0, 1)."""
+    """r = T_ds / T, in (0, 1), with the single-support ZMP speed |d_ss| / (T (1 - r)) <= 10 m/s."""
     single_support_length: float = 0.05
-    """d_ss, forward ZMP travel inside the stance foot during single support [m]."""
+    """d_ss, forward ZMP travel inside the stance foot during single support [m], in [-1, 1]."""
     lateral_single_support_length: float = 0.0
-    """Lateral ZMP travel in single support [m], positive toward the swing side."""
+    """Lateral ZMP travel in single support [m], positive toward the swing side, in [-1, 1]."""
     swing_height: float = 0.05
-    """Swing apex h_sw above the landing height [m], >= 0 (table 4.4)."""
+    """Swing apex h_sw above the landing height [m], in [0, 1] (table 4.4)."""
     n_preview: int = 3
-    """Number of planned steps n >= 1 (only the first is executed)."""
+    """Number of planned steps n, in [1, 200] (only the first is executed)."""
     com_height: float = 0.59
-    """LIPM height h_0 [m], > 0."""
+    """LIPM height h_0 [m], in [0.01, 10]."""
     gravity: float = 9.81
-    """g [m/s²], > 0."""
+    """g [m/s²], in [0.1, 100]."""
     step_length: float = 0.2
-    """Desired Δx, the double-support ZMP shift forward [m] (thesis policy, nominal)."""
+    """Desired Δx, the double-support ZMP shift forward [m] (thesis policy, nominal), within
+    ±reach[0]."""
     step_width: float = 0.2
-    """Desired |Δy|, the lateral ZMP shift between the feet [m], >= 0 (thesis policy, nominal)."""
+    """Desired |Δy|, the lateral ZMP shift between the feet [m] (thesis policy, nominal), in
+    [0, reach[1]]."""
     velocity_policy: VelocityPolicy = "measured"
     """"measured" (feedback) or "thesis" (designed initial velocity, 4.15)."""
     thesis_offsets: tuple[float, float] | None = None
-    """Literal (4.15) offsets (o_x, o_y) [m], e.g. (0.0175, 0.0043); None derives them."""
+    """Literal (4.15) offsets (o_x, o_y) [m], e.g. (0.0175, 0.0043), each in [-1, 1]; None
+    derives them."""
     step_length_bounds: tuple[float, float] | None = None
-    """(lower, upper) on Δx [m]."""
+    """(lower, upper) on Δx [m], within ±reach[0]."""
     step_width_bounds: tuple[float, float] | None = None
-    """(lower, upper) on |Δy| [m], lower >= 0."""
+    """(lower, upper) on |Δy| [m], within [0, reach[1]]."""
     period_bounds: tuple[float, float] | None = None
-    """(lower, upper) on T [s]: makes the period a free variable (IPOPT, slow)."""
+    """(lower, upper) on T [s] within [0.05, 10]: makes the period a free variable (IPOPT, slow)."""
     stop_transfer_time: float | None = None
-    """Duration of the final ZMP transfer of :func:`plan_stop` [s] (default rT)."""
+    """Duration of the final ZMP transfer of :func:`plan_stop` [s] in (0, 10] (default rT)."""
     landing_height: float | None = None
-    """Swing landing z [m]; None lands at the swing start height (flat ground)."""
+    """Swing landing z [m] in [-10, 10]; None lands at the swing start height (flat ground)."""
+    reach: tuple[float, float] = (0.8, 0.6)
+    """(forward, lateral) reach [m]: |Δx| <= reach[0], |Δy| <= reach[1] for every planned step;
+    each in (0, 1]. A plan that needs more is clipped there and reported infeasible."""
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "period", check_range("period", self.period, 0.0, math.inf, low_open=True, unit="s"))
+        try:
+            rx, ry = self.reach
+        except (TypeError, ValueError):
+            raise InvalidParameterError(
+                "reach", f"a pair (forward, lateral) in (0, {MAX_LENGTH:g}] m", self.reach
+            ) from None
+        rx = check_range("reach[0]", rx, 0.0, MAX_LENGTH, low_open=True, unit="m")
+        ry = check_range("reach[1]", ry, 0.0, MAX_LENGTH, low_open=True, unit="m")
+        set_(self, "reach", (rx, ry))
+        set_(self, "period", check_range("period", self.period, *PERIOD_RANGE, unit="s"))
         set_(
             self,
             "double_support_ratio",
@@ -141,29 +176,39 @@ class GaitParameters:
         set_(
             self,
             "single_support_length",
-            check_finite("single_support_length", self.single_support_length),
+            check_range(
+                "single_support_length", self.single_support_length, -MAX_LENGTH, MAX_LENGTH, unit="m"
+            ),
         )
         set_(
             self,
             "lateral_single_support_length",
-            check_finite("lateral_single_support_length", self.lateral_single_support_length),
+            check_range(
+                "lateral_single_support_length",
+                self.lateral_single_support_length,
+                -MAX_LENGTH,
+                MAX_LENGTH,
+                unit="m",
+            ),
         )
-        set_(
-            self, "swing_height", check_range("swing_height", self.swing_height, 0.0, math.inf, unit="m")
-        )
-        set_(self, "n_preview", check_int("n_preview", self.n_preview, 1))
+        for travel in (self.single_support_length, self.lateral_single_support_length):
+            check_zmp_speed(self.double_support_ratio, self.period, travel)
+        if self.period * (1.0 - self.double_support_ratio) < 0.01:
+            raise InvalidParameterError(
+                "double_support_ratio",
+                f"at most 1 - 0.01 s / T = {1.0 - 0.01 / self.period:.6g} (a swing of >= 10 ms)",
+                self.double_support_ratio,
+            )
         set_(
             self,
-            "com_height",
-            check_range("com_height", self.com_height, 0.0, math.inf, low_open=True, unit="m"),
+            "swing_height",
+            check_range("swing_height", self.swing_height, 0.0, MAX_LENGTH, unit="m"),
         )
-        set_(
-            self,
-            "gravity",
-            check_range("gravity", self.gravity, 0.0, math.inf, low_open=True, unit="m/s^2"),
-        )
-        set_(self, "step_length", check_finite("step_length", self.step_length))
-        set_(self, "step_width", check_range("step_width", self.step_width, 0.0, math.inf, unit="m"))
+        set_(self, "n_preview", check_int("n_preview", self.n_preview, 1, MAX_STEPS))
+        set_(self, "com_height", check_range("com_height", self.com_height, *HEIGHT_RANGE, unit="m"))
+        set_(self, "gravity", check_range("gravity", self.gravity, *GRAVITY_RANGE, unit="m/s^2"))
+        set_(self, "step_length", check_range("step_length", self.step_length, -rx, rx, unit="m"))
+        set_(self, "step_width", check_range("step_width", self.step_width, 0.0, ry, unit="m"))
         if self.velocity_policy not in ("measured", "thesis"):
             raise InvalidParameterError(
                 "velocity_policy", "'measured' or 'thesis'", self.velocity_policy
@@ -178,26 +223,35 @@ class GaitParameters:
             set_(
                 self,
                 "thesis_offsets",
-                (check_finite("thesis_offsets[0]", ox), check_finite("thesis_offsets[1]", oy)),
+                (
+                    check_range("thesis_offsets[0]", ox, -MAX_LENGTH, MAX_LENGTH, unit="m"),
+                    check_range("thesis_offsets[1]", oy, -MAX_LENGTH, MAX_LENGTH, unit="m"),
+                ),
             )
-        set_(self, "step_length_bounds", _pair("step_length_bounds", self.step_length_bounds, -math.inf))
-        set_(self, "step_width_bounds", _pair("step_width_bounds", self.step_width_bounds, 0.0))
-        pb = _pair("period_bounds", self.period_bounds, 0.0)
-        if pb is not None and (pb[0] <= 0.0 or not math.isfinite(pb[1])):
-            raise InvalidParameterError(
-                "period_bounds", "a pair 0 < lower <= upper < inf [s]", self.period_bounds
-            )
+        bx = _pair("step_length_bounds", self.step_length_bounds, -rx, rx)
+        by = _pair("step_width_bounds", self.step_width_bounds, 0.0, ry)
+        set_(self, "step_length_bounds", bx)
+        set_(self, "step_width_bounds", by)
+        # Effective clip intervals of Δx and sign * Δy: the user's bounds, else the reach.
+        set_(self, "_bounds_x", bx if bx is not None else (-rx, rx))
+        set_(self, "_bounds_y", by if by is not None else (-ry, ry))
+        pb = _pair("period_bounds", self.period_bounds, PERIOD_RANGE[0], PERIOD_RANGE[1], "s")
         set_(self, "period_bounds", pb)
         if self.stop_transfer_time is not None:
             set_(
                 self,
                 "stop_transfer_time",
                 check_range(
-                    "stop_transfer_time", self.stop_transfer_time, 0.0, math.inf, low_open=True, unit="s"
+                    "stop_transfer_time",
+                    self.stop_transfer_time,
+                    0.0,
+                    PERIOD_RANGE[1],
+                    low_open=True,
+                    unit="s",
                 ),
             )
         if self.landing_height is not None:
-            set_(self, "landing_height", check_finite("landing_height", self.landing_height))
+            set_(self, "landing_height", check_range("landing_height", self.landing_height, -10.0, 10.0))
         set_(self, "_lip", Lipm(self.com_height, self.gravity))
 
     @property
@@ -331,12 +385,12 @@ def _inputs(
     swing_start: object,
     t0: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, float]:
-    pos = check_vector("com_pos", com_pos, 2)
-    vel = check_vector("com_vel", com_vel, 2)
-    p0 = check_vector("stance_zmp", stance_zmp, 2)
+    pos = check_vector("com_pos", com_pos, 2, MAX_POSITION, "m")
+    vel = check_vector("com_vel", com_vel, 2, MAX_VELOCITY, "m/s")
+    p0 = check_vector("stance_zmp", stance_zmp, 2, MAX_POSITION, "m")
     sign = float(check_side("stance_side", stance_side))
-    start = check_vector("swing_start", swing_start, 3)
-    return pos, vel, p0, sign, start, check_finite("t0", t0)
+    start = check_vector("swing_start", swing_start, 3, MAX_POSITION, "m")
+    return pos, vel, p0, sign, start, check_range("t0", t0, -1e9, 1e9, unit="s")
 
 
 def plan_step(
@@ -372,12 +426,12 @@ def plan_step(
     """
     if not isinstance(gait, GaitParameters):
         raise InvalidParameterError("gait", "a lipm_opt.GaitParameters", gait)
-    x, y = _floats("com_pos", com_pos, 2)
-    vx, vy = _floats("com_vel", com_vel, 2)
-    p0x, p0y = _floats("stance_zmp", stance_zmp, 2)
+    x, y = _floats("com_pos", com_pos, 2, MAX_POSITION, "m")
+    vx, vy = _floats("com_vel", com_vel, 2, MAX_VELOCITY, "m/s")
+    p0x, p0y = _floats("stance_zmp", stance_zmp, 2, MAX_POSITION, "m")
     sign = float(check_side("stance_side", stance_side))
-    start = _floats("swing_start", swing_start, 3)
-    t0 = check_finite("t0", t0)
+    start = _floats("swing_start", swing_start, 3, MAX_POSITION, "m")
+    t0 = check_range("t0", t0, -1e9, 1e9, unit="s")
     if gait.period_bounds is not None:
         return _plan_free_period(
             gait,
@@ -409,16 +463,19 @@ def plan_step(
     # The affine boundedness map (2.33), solved exactly for the step lengths.
     dx = (tx - cx0 * p0x - cx1 * dsx) / cx2
     dy = (ty - cy0 * p0y - cy1 * dsy) / cy2
-    dx = _clip_report(dx, gait.step_length_bounds)
-    dy = _clip_report(dy, gait.step_width_bounds, sign)
+    dx = _clip_report(dx, gait._bounds_x)  # type: ignore[attr-defined]
+    dy = _clip_report(dy, gait._bounds_y, sign)  # type: ignore[attr-defined]
     xu_x = cx0 * p0x + cx1 * dsx + cx2 * dx
     xu_y = cy0 * p0y + cy1 * dsy + cy2 * dy
     viol_x, viol_y = xu_x - tx, xu_y - ty
-    feasible = abs(viol_x) <= 1e-12 and abs(viol_y) <= 1e-12
+    tol = 1e-12 * (1.0 + abs(tx) + abs(ty))
+    feasible = abs(viol_x) <= tol and abs(viol_y) <= tol
     if gait.velocity_policy == "measured" and feasible:
         vrx, vry = vx, vy
     else:
         vrx, vry = omega * (xu_x - x), omega * (xu_y - y)
+    if not math.isfinite(dx + dy + vrx + vry + tx + ty):
+        raise PlanningError(f"the step plan is not finite (Δ = ({dx}, {dy}) m)")
     ux = model.reductions["uniform"].com_map
     uy = model.reductions["alternating"].com_map
     data = np.empty((ux.shape[0], 2))
@@ -455,14 +512,24 @@ def plan_step(
     )
 
 
-def _floats(name: str, value: object, size: int) -> tuple[float, ...]:
-    """Fast check of a short vector: ``size`` finite numbers, returned as floats."""
+_NOT_NUMBERS = (str, bytes, bool, np.bool_)
+
+
+def _floats(
+    name: str, value: object, size: int, bound: float = math.inf, unit: str = ""
+) -> tuple[float, ...]:
+    """Fast check of a short vector: ``size`` finite numbers (not bool, not str) with |v| <= bound."""
+    allowed = f"a sequence of {size} finite numbers"
+    if math.isfinite(bound):
+        allowed += f" in [-{bound:g}, {bound:g}]" + (f" {unit}" if unit else "")
     try:
+        if isinstance(value, _NOT_NUMBERS) or any(isinstance(v, _NOT_NUMBERS) for v in value):  # type: ignore[attr-defined]
+            raise TypeError
         out = tuple(map(float, value))  # type: ignore[call-overload]
     except (TypeError, ValueError):
-        raise InvalidParameterError(name, f"a sequence of {size} finite numbers", value) from None
-    if len(out) != size or not math.isfinite(sum(out)):
-        raise InvalidParameterError(name, f"a sequence of {size} finite numbers", value)
+        raise InvalidParameterError(name, allowed, value) from None
+    if len(out) != size or not all(math.isfinite(v) and abs(v) <= bound for v in out):
+        raise InvalidParameterError(name, allowed, value)
     return out
 
 
@@ -548,7 +615,7 @@ def _plan_free_period(
         zmp0=p0,
         stance_side=side,
         lateral_single_support_length=gait.lateral_single_support_length,
-        step_length_bounds=gait.step_length_bounds,
+        step_length_bounds=gait._bounds_x,  # type: ignore[attr-defined]
         step_width_bounds=gait.step_width_bounds,
         period_bounds=gait.period_bounds,
         nominal=(gait.step_length, gait.step_width, gait.period),
@@ -615,8 +682,8 @@ def plan_stop(
     if not isinstance(gait, GaitParameters):
         raise InvalidParameterError("gait", "a lipm_opt.GaitParameters", gait)
     pos, vel, p0, sign, start, t0 = _inputs(com_pos, com_vel, stance_zmp, stance_side, swing_start, t0)
-    foot = p0 if stance_foot is None else check_vector("stance_foot", stance_foot, 2)
-    fwd = check_finite("stop_step_length", stop_step_length)
+    foot = p0 if stance_foot is None else check_vector("stance_foot", stance_foot, 2, MAX_POSITION, "m")
+    fwd = check_range("stop_step_length", stop_step_length, -gait.reach[0], gait.reach[0], unit="m")
     omega = gait.omega
     model = case2_model(
         1,
@@ -635,12 +702,14 @@ def plan_stop(
         target = c[0] * p0 + c[1] * ds + c[2] * foot + c[3] * l_des
     landing = np.array([solve_affine(c, np.array([p0[d], ds[d], foot[d]]), target[d]) for d in range(2)])
     delta = landing - p0 - ds
-    delta[0] = _clip_report(float(delta[0]), gait.step_length_bounds)
-    delta[1] = _clip_report(float(delta[1]), gait.step_width_bounds, sign)
+    delta[0] = _clip_report(float(delta[0]), gait._bounds_x)  # type: ignore[attr-defined]
+    delta[1] = _clip_report(float(delta[1]), gait._bounds_y, sign)  # type: ignore[attr-defined]
     landing = p0 + ds + delta
     xu_plan = c[0] * p0 + c[1] * ds + c[2] * foot + c[3] * landing
     violation = xu_plan - target
-    feasible = bool(np.all(np.abs(violation) <= 1e-12))
+    feasible = bool(np.all(np.abs(violation) <= 1e-12 * (1.0 + np.abs(target).sum())))
+    if not np.isfinite(np.concatenate([landing, target, xu_plan])).all():
+        raise PlanningError(f"the stop plan is not finite (landing {landing.tolist()} m)")
     vref = vel if (gait.velocity_policy == "measured" and feasible) else omega * (xu_plan - pos)
     theta = np.stack([p0, ds, foot, landing])  # (4, 2)
     zmp, com = model.trajectories_theta(t0, pos - vref / omega, theta)

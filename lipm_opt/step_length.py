@@ -34,7 +34,18 @@ import numpy as np
 
 from .boundedness import xu_star
 from .com import BoundedCom
-from .errors import InvalidParameterError, PlanningError, check_finite, check_int, check_range
+from .errors import (
+    MAX_LENGTH,
+    MAX_POSITION,
+    MAX_STEPS,
+    MAX_VELOCITY,
+    PERIOD_RANGE,
+    InvalidParameterError,
+    PlanningError,
+    check_int,
+    check_range,
+    check_zmp_speed,
+)
 from .lipm import Lipm
 from .zmp import PiecewiseZmp, case2_pieces
 
@@ -211,14 +222,17 @@ def case2_model(
     stop: bool = False,
     transfer_time: float | None = None,
 ) -> Case2Model:
-    """Cached :class:`Case2Model` (validated inputs; ``transfer_time`` only for the stop layout)."""
-    n = check_int("n_steps", n_steps, 1, 1 if stop else None)
-    period = check_range("period", period, 0.0, math.inf, low_open=True, unit="s")
+    """Cached :class:`Case2Model` (validated inputs; ``transfer_time`` only for the stop layout).
+
+    ``n_steps`` in [1, 200] (:data:`lipm_opt.errors.MAX_STEPS`), ``period`` in [0.05, 10] s.
+    """
+    n = check_int("n_steps", n_steps, 1, 1 if stop else MAX_STEPS)
+    period = check_range("period", period, *PERIOD_RANGE, unit="s")
     ratio = check_range("double_support_ratio", ratio, 0.0, 1.0, low_open=True, high_open=True)
     omega = check_range("omega", omega, 0.0, math.inf, low_open=True, unit="1/s")
     if stop:
         tt = ratio * period if transfer_time is None else transfer_time
-        tt = check_range("transfer_time", tt, 0.0, math.inf, low_open=True, unit="s")
+        tt = check_range("transfer_time", tt, 0.0, PERIOD_RANGE[1], low_open=True, unit="s")
     else:
         tt = 0.0
     return _cached_model(n, period, ratio, omega, stop, tt)
@@ -282,16 +296,22 @@ def solve_step_length(
     lip:
         The pendulum.
     period, double_support_ratio:
-        Step period T [s] > 0 and r = T_ds / T in (0, 1).
+        Step period T [s] in [0.05, 10] and r = T_ds / T in (0, 1), small enough that the
+        single-support ZMP speed |d_ss| / (T (1 - r)) is <= 10 m/s (r = 0.999999 gave Δ = -12467
+        m; now an error).
     single_support_length:
-        d_ss, ZMP travel inside the stance foot during single support [m] (alternating sign in
-        the lateral layout, like Δ).
+        d_ss, ZMP travel inside the stance foot during single support [m] in [-1, 1] (alternating
+        sign in the lateral layout, like Δ).
     n_steps:
-        Number of planned steps n >= 1.
+        Number of planned steps, an integer in [1, 200] (the symbolic build grows as n²).
     com_pos, com_vel:
-        Initial CoM position [m] and velocity [m/s].
+        Initial CoM position [m] in [-1000, 1000] and velocity [m/s] in [-10, 10].
     zmp0:
-        Initial ZMP (the stance foot) [m].
+        Initial ZMP (the stance foot) [m] in [-1000, 1000].
+
+    The solution is the exact root of the affine (2.33); it is not bounded by any reach (use
+    :func:`lipm_opt.plan_step` for reach-bounded plans), but it is finite or a
+    :class:`PlanningError` is raised.
     lateral:
         False: all steps shift by the same Δ (x). True: the ZMP alternates between the feet (y).
     t0:
@@ -299,16 +319,19 @@ def solve_step_length(
     """
     if not isinstance(lip, Lipm):
         raise InvalidParameterError("lip", "a lipm_opt.Lipm", lip)
-    ds = check_finite("single_support_length", single_support_length)
-    x0 = check_finite("com_pos", com_pos)
-    xd0 = check_finite("com_vel", com_vel)
-    p0 = check_finite("zmp0", zmp0)
-    t0 = check_finite("t0", t0)
+    ds = check_range("single_support_length", single_support_length, -MAX_LENGTH, MAX_LENGTH, unit="m")
+    x0 = check_range("com_pos", com_pos, -MAX_POSITION, MAX_POSITION, unit="m")
+    xd0 = check_range("com_vel", com_vel, -MAX_VELOCITY, MAX_VELOCITY, unit="m/s")
+    p0 = check_range("zmp0", zmp0, -MAX_POSITION, MAX_POSITION, unit="m")
+    t0 = check_range("t0", t0, -1e9, 1e9, unit="s")
     model = case2_model(n_steps, period, double_support_ratio, lip.omega)
+    check_zmp_speed(model.ratio, model.period, ds)
     kind = "alternating" if lateral else "uniform"
     red = model.reductions[kind]
     target = x0 + xd0 / lip.omega
     delta = solve_affine(red.xu_coeffs, np.array([p0, ds]), target)
+    if not math.isfinite(delta):
+        raise PlanningError(f"the step length of (2.33) is not finite ({delta}) for target {target:g} m")
     reduced = np.array([[p0], [ds], [delta]])
     zmp, com = model.trajectories(t0, np.array([x0 - xd0 / lip.omega]), reduced, (kind,))
     n = model.n_steps

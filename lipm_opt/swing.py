@@ -112,7 +112,7 @@ def quintic_swing(
     t0:
         Absolute lift-off time [s].
     duration:
-        Swing time T(1 - r) > 0 [s].
+        Swing time T(1 - r) [s], in [1e-3, 10] (1/duration⁵ enters the quintic: 1e-300 gave NaN).
     height:
         Apex h_sw above the landing height, reached at mid-swing [m], >= 0.
     start_vel, start_acc:
@@ -130,7 +130,7 @@ def quintic_swing(
     else:
         land = check_vector("landing", land, 2)
     t0 = check_finite("t0", t0)
-    dur = check_range("duration", duration, 0.0, math.inf, low_open=True, unit="s")
+    dur = check_range("duration", duration, 1e-3, 10.0, unit="s")
     h = check_range("height", height, 0.0, math.inf, unit="m")
     v0 = np.zeros(3) if start_vel is None else check_vector("start_vel", start_vel, 3)
     a0 = np.zeros(3) if start_acc is None else check_vector("start_acc", start_acc, 3)

@@ -43,12 +43,24 @@ def test_decoupling_roundtrip_and_dynamics():
         ({"height": -1.0}, "height"),
         ({"height": math.nan}, "height"),
         ({"height": math.inf}, "height"),
+        ({"height": 1e-320}, "height"),  # gave omega = inf
+        ({"height": 1e308}, "height"),
+        ({"height": True}, "height"),
+        ({"height": "0.59"}, "height"),
         ({"height": 0.5, "gravity": 0.0}, "gravity"),
         ({"height": 0.5, "gravity": math.nan}, "gravity"),
+        ({"height": 0.5, "gravity": 1e308}, "gravity"),
+        ({"height": 0.5, "gravity": False}, "gravity"),
     ],
 )
 def test_bad_inputs(kwargs, name):
     with pytest.raises(InvalidParameterError, match=name) as info:
         Lipm(**kwargs)
     assert isinstance(info.value, ValueError)
-    assert "(0, inf)" in str(info.value)
+    rng = "[0.01, 10] m" if name == "height" else "[0.1, 100] m/s^2"
+    assert f"{name} must be a finite number in {rng}" in str(info.value)
+
+
+def test_physical_range_ends_give_finite_omega():
+    for h, g in ((0.01, 100.0), (10.0, 0.1)):
+        assert Lipm(h, g).omega == pytest.approx(math.sqrt(g / h), rel=1e-15)

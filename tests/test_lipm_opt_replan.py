@@ -8,6 +8,7 @@ import pytest
 from scipy.integrate import quad, solve_ivp
 
 from lipm_opt import GaitParameters, InvalidParameterError, plan_step, plan_stop
+from lipm_opt.step_length import _cached_model
 
 STATE = {
     "com_pos": (-0.075, 0.02),
@@ -177,8 +178,10 @@ def test_free_period_plan_with_ipopt():
 
 @pytest.mark.parametrize("policy", ["measured", "thesis"])
 def test_stop_plan_brings_com_to_rest_between_the_feet(policy):
-    gait = GaitParameters(velocity_policy=policy, stop_transfer_time=0.4)
+    # Stopping from 0.38 m/s in one step takes a 0.86 m step: widen the default reach (0.8, 0.6).
+    gait = GaitParameters(velocity_policy=policy, stop_transfer_time=0.4, reach=(1.0, 1.0))
     plan = plan_stop(gait, **STATE)
+    assert plan.feasible
     w = gait.omega
     mid = 0.5 * (np.array(STATE["stance_zmp"]) + plan.landing)
     np.testing.assert_allclose(plan.zmp_trajectory.final, mid, atol=1e-14)
@@ -242,3 +245,68 @@ def test_bad_plan_inputs(override, name):
     plan = plan_step(GaitParameters(), **STATE)
     with pytest.raises(InvalidParameterError, match="t must be"):
         plan.com(STATE["t0"] - 0.5)
+
+
+def test_reach_rule_from_rest_and_absurd_requests():
+    """Issue 13 item 5: from rest the measured plan used to be a 4.87 m sideways step, feasible."""
+    rest = {**STATE, "com_pos": (0.0, 0.0), "com_vel": (0.0, 0.0), "t0": 0.0}
+    gait = GaitParameters()
+    unbounded = GaitParameters(reach=(1.0, 1.0), step_width_bounds=None)
+    plan = plan_step(gait, **rest)
+    # The affine map (2.33) solved by hand: the clipped shift leaves exactly this violation.
+    model = _cached_model(3, 1.0, 0.1, gait.omega, False, 0.0)
+    cy = model.reductions["alternating"].xu_coeffs
+    dy_free = (0.0 - cy[0] * 0.1 - cy[1] * 0.0) / cy[2]
+    assert dy_free < -4.8  # what the old planner executed
+    assert plan.step_length[1] == pytest.approx(-0.6, abs=1e-15) and not plan.feasible
+    assert plan.violation[1] == pytest.approx(cy[2] * (-0.6 - dy_free), rel=1e-12)
+    assert np.all(np.isfinite(plan.footholds)) and np.abs(plan.footholds - (0.0, 0.1)).max() < 2.0
+    assert not plan_step(unbounded, **rest).feasible  # still 4.87 m: beyond 1 m as well
+    thesis = plan_step(GaitParameters(velocity_policy="thesis"), **rest)
+    assert thesis.feasible and thesis.step_length == pytest.approx((0.2, -0.2), abs=1e-12)
+    fast = plan_step(gait, **{**rest, "com_vel": (5.0, 0.0)})
+    assert not fast.feasible and fast.step_length[0] == pytest.approx(0.8, abs=1e-15)
+    stop = plan_stop(gait, **{**rest, "com_vel": (3.0, 0.0)})
+    assert not stop.feasible and stop.step_length[0] == pytest.approx(0.8, abs=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"period": 0.01}, "period"),
+        ({"period": True}, "period"),
+        ({"step_length": 5.0}, "step_length"),
+        ({"step_length": "0.2"}, "step_length"),
+        ({"step_width": 1e308}, "step_width"),
+        ({"single_support_length": 1e308}, "single_support_length"),
+        ({"com_height": 1e308}, "com_height"),
+        ({"gravity": 1e308}, "gravity"),
+        ({"n_preview": 10**9}, "n_preview"),
+        ({"thesis_offsets": (1e308, 0.0)}, "thesis_offsets"),
+        ({"double_support_ratio": 0.999999}, "double_support_ratio"),
+        ({"reach": (5.0, 0.5)}, "reach"),
+        ({"step_length_bounds": (0.0, 3.0)}, "step_length_bounds"),
+    ],
+)
+def test_bad_gait_physical_ranges(kwargs, name):
+    with pytest.raises(InvalidParameterError, match=rf"^{name}(\[\d\])? must be"):
+        GaitParameters(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "override",
+    [
+        {"com_pos": (1e308, 0.0)},
+        {"com_pos": (True, 0.0)},
+        {"com_pos": "ab"},
+        {"com_vel": (11.0, 0.0)},
+        {"stance_zmp": (0.0, 1e308)},
+        {"swing_start": (0.0, 0.0, 1e308)},
+    ],
+)
+def test_plan_inputs_physical_ranges(override):
+    """Issue 13 item 3: 1e308 positions gave feasible True with NaN / inf footholds."""
+    name = next(iter(override))
+    for planner in (plan_step, plan_stop):
+        with pytest.raises(InvalidParameterError, match=rf"^{name} must be a sequence"):
+            planner(GaitParameters(), **{**STATE, **override})

@@ -161,3 +161,26 @@ def test_bad_inputs(override, name):
     with pytest.raises(InvalidParameterError, match=name) as info:
         solve_step_length(Lipm(0.59), **{**BASE, **override})
     assert isinstance(info.value, ValueError) and "must be" in str(info.value)
+
+
+def test_physical_bounds_of_solve_step_length():
+    """Issue 13 items 12, 13: n_steps = 10**9 exhausted 24 GB; r = 0.999999 returned -12467 m."""
+    from lipm_opt import InvalidParameterError, Lipm, solve_step_length
+
+    lip = Lipm(0.59)
+    args = dict(period=1.0, double_support_ratio=0.1, single_support_length=0.05, n_steps=3)
+    state = dict(com_pos=0.0, com_vel=0.1, zmp0=0.0)
+    for override, pattern in (
+        ({"n_steps": 10**9}, r"^n_steps must be an integer in \[1, 200\]"),
+        ({"n_steps": True}, r"^n_steps must be an integer"),
+        ({"double_support_ratio": 0.999999}, r"^double_support_ratio must be small enough"),
+        ({"period": 1e308}, r"^period must be a finite number in \[0.05, 10\] s"),
+        ({"single_support_length": 1e308}, r"^single_support_length must be .* \[-1, 1\] m"),
+        ({"com_pos": 1e308}, r"^com_pos must be .* \[-1000, 1000\] m"),
+        ({"com_vel": "0.1"}, r"^com_vel must be"),
+    ):
+        with pytest.raises(InvalidParameterError, match=pattern):
+            solve_step_length(lip, **{**args, **state, **override})
+    # At the end of the allowed range (speed d_ss / (T (1 - r)) = 10 m/s) the answer is finite.
+    sol = solve_step_length(lip, **{**args, **state, "double_support_ratio": 0.995})
+    assert np.isfinite(sol.step_length) and np.all(np.isfinite(sol.footholds))

@@ -82,3 +82,18 @@ def test_bad_inputs(kwargs, name):
     sw = quintic_swing(**base)
     with pytest.raises(InvalidParameterError, match="t must be"):
         sw(-0.1)
+
+
+def test_swing_duration_range():
+    """Issue 13 item 13: duration = 1e-300 returned NaN."""
+    from lipm_opt import InvalidParameterError, quintic_swing
+
+    for bad in (1e-300, 0.0, 1e308, True, "0.9"):
+        with pytest.raises(
+            InvalidParameterError, match=r"^duration must be a finite number in \[0.001, 10\] s"
+        ):
+            quintic_swing((0.0, 0.0, 0.0), (0.2, 0.0), 0.0, bad, 0.05)
+    sw = quintic_swing((0.0, 0.0, 0.0), (0.2, 0.0), 0.0, 1e-3, 0.05)
+    p, _, _ = sw.evaluate(np.array([0.0, 5e-4, 1e-3]))
+    np.testing.assert_allclose(p[:, 2], [0.0, 0.05, 0.0], atol=1e-12)
+    np.testing.assert_allclose(p[:, 0], [0.0, 0.1, 0.2], atol=1e-12)  # symmetric quintic
