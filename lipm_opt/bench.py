@@ -1,5 +1,10 @@
 """Benchmark of the planner: ``python -m lipm_opt.bench [--calls N] [--out FILE.json]``.
 
+``--calls`` is an integer in [1, 100000] (100000 takes a few minutes); ``--out`` is checked before
+the run (a .json file in an existing, writable directory) and written atomically. The ``ok``
+column judges the median and the 90th percentile against the target: ``yes`` both within it,
+``p90 NO`` the median within and the p90 over, ``NO`` the median over.
+
 Prints a table (median and 90th percentile per call, over at least 1000 calls after a warm-up
 that builds the cached CasADi Functions) and writes the same figures as JSON. Targets (issue 2,
 section 9): case II 2D replan <= 50 µs, case I all roots <= 1 ms, CoM at 1000 instants <= 200 µs.
@@ -9,7 +14,6 @@ that row is skipped with a note.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -17,17 +21,23 @@ import platform
 import sys
 import time
 from collections.abc import Callable, Sequence
-from pathlib import Path
 
 import numpy as np
 
 from .constrained import solve_constrained
+from .errors import InvalidParameterError, check_int
+from .io import CliParser, atomic_write_text, check_output_path
 from .lipm import Lipm
 from .period import case1_functions, solve_period
 from .replan import GaitParameters, plan_step
 from .step_length import _cached_model, solve_step_length
 
-__all__ = ["main", "run"]
+__all__ = ["MAX_CALLS", "main", "run"]
+
+MAX_CALLS = 100_000
+"""Most calls per case (the per-call samples are kept: 0.8 MB per row at the maximum)."""
+_N_STATES = 1024
+"""Random CoM states cycled through by the replan rows (not one per call)."""
 
 
 def _time(fn: Callable[[int], object], calls: int, warmup: int = 20) -> dict[str, float]:
@@ -106,8 +116,9 @@ def _drake_row(calls: int) -> dict[str, object]:
 
 def run(calls: int = 2000, seed: int = 0) -> dict[str, object]:
     """Run every case; returns the JSON-ready result dictionary."""
+    calls = check_int("calls", calls, 1, MAX_CALLS)
     rng = np.random.default_rng(seed)
-    n_in = max(calls, 64)
+    n_in = _N_STATES
     states = {
         "com_pos": np.column_stack([rng.uniform(-0.02, 0.02, n_in), rng.uniform(-0.03, 0.03, n_in)]),
         "com_vel": np.column_stack([rng.uniform(0.15, 0.3, n_in), rng.uniform(-0.4, -0.2, n_in)]),
@@ -226,34 +237,58 @@ def run(calls: int = 2000, seed: int = 0) -> dict[str, object]:
 def _table(result: dict[str, object]) -> str:
     rows = result["rows"]
     assert isinstance(rows, dict)
-    head = f"{'case':<56} {'median µs':>10} {'p90 µs':>10} {'target µs':>10} {'ok':>4} {'calls':>6}"
+    head = f"{'case':<56} {'median µs':>10} {'p90 µs':>10} {'target µs':>10} {'ok':>6} {'calls':>6}"
     lines = [head, "-" * len(head)]
     for name, row in rows.items():
         if "skipped" in row:
             lines.append(f"{name:<56} skipped: {row['skipped']}")
             continue
         target = row.get("target_us")
-        ok = "" if target is None else ("yes" if row["median_us"] <= target else "NO")
         p90 = row.get("p90_us", math.nan)
+        if target is None:
+            ok = ""
+        elif row["median_us"] > target:
+            ok = "NO"
+        else:
+            ok = "yes" if p90 <= target else "p90 NO"
         tgt = "" if target is None else f"{target:.0f}"
         lines.append(
-            f"{name:<56} {row['median_us']:>10.1f} {p90:>10.1f} {tgt:>10} {ok:>4} {row['calls']:>6}"
+            f"{name:<56} {row['median_us']:>10.1f} {p90:>10.1f} {tgt:>10} {ok:>6} {row['calls']:>6}"
         )
+    lines.append(
+        "ok: yes = median and p90 within the target; p90 NO = only the median; NO = median over"
+    )
     return "\n".join(lines)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point."""
-    p = argparse.ArgumentParser(prog="python -m lipm_opt.bench", description="Benchmark of lipm_opt")
-    p.add_argument("--calls", type=int, default=2000, help="calls per case (>= 1000 for the report)")
-    p.add_argument("--out", default="lipm_opt_bench.json", help="JSON output file")
-    args = p.parse_args(argv)
-    if args.calls < 1:
-        p.error("--calls must be >= 1")
+    p = CliParser(prog="python -m lipm_opt.bench", description="Benchmark of lipm_opt")
+    p.add_argument(
+        "--calls",
+        type=int,
+        default=2000,
+        help=f"calls per case, in [1, {MAX_CALLS}] (>= 1000 for the report)",
+    )
+    p.add_argument(
+        "--out",
+        default="lipm_opt_bench.json",
+        help="JSON output file (.json, its directory must exist; checked before the run)",
+    )
+    try:
+        args = p.parse_args(argv)
+    except SystemExit as exc:  # usage error (one line, status 2) or --help (0)
+        return int(exc.code or 0)
+    try:
+        check_int("--calls", args.calls, 1, MAX_CALLS)
+        out = check_output_path(args.out, "--out", (".json",))
+    except InvalidParameterError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     result = run(args.calls)
     print(_table(result))
-    Path(args.out).write_text(json.dumps(result, indent=2))
-    print(f"\nwritten {args.out}")
+    atomic_write_text(out, json.dumps(result, indent=2, allow_nan=False))
+    print(f"\nwritten {out}")
     return 0
 
 
