@@ -8,8 +8,11 @@ Public API::
                        n_steps=4, com_pos=0.0, com_vel=1.0, zmp0=0.0)       # case I (2.31)
     sl = solve_step_length(lip, period=1.0, double_support_ratio=0.1, single_support_length=0.05,
                            n_steps=3, com_pos=0.0, com_vel=0.1, zmp0=0.0)    # case II (2.33)
-    plan = plan_step(GaitParameters(), com_pos=(x, y), com_vel=(vx, vy), stance_zmp=(x0, y0),
-                     stance_side="left", swing_start=(x, y, z), t0=t)        # 4.3.1.1-4.3.1.2
+    plan = plan_step(GaitParameters(velocity_policy="thesis"), com_pos=(0.0, 0.0),
+                     com_vel=(0.0, 0.0), stance_zmp=(0.0, 0.1), stance_side="left",
+                     swing_start=(0.0, -0.1, 0.0), t0=0.0)                    # 4.3.1.1-4.3.1.2
+
+Inputs have physical ranges (:mod:`lipm_opt.errors`); plans obey ``GaitParameters.reach``.
 """
 
 from .com import BoundedCom

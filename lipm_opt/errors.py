@@ -155,20 +155,25 @@ def check_range(
     unit: str = "",
 ) -> float:
     """Return ``value`` as float if finite and inside the interval, else raise naming the interval."""
-    lo_b = "(" if low_open or math.isinf(low) else "["
-    hi_b = ")" if high_open or math.isinf(high) else "]"
-    suffix = f" {unit}" if unit else ""
-    allowed = f"a finite number in {lo_b}{low:g}, {high:g}{hi_b}{suffix}"
+
+    def error() -> InvalidParameterError:  # the message is built only on failure (hot paths)
+        lo_b = "(" if low_open or math.isinf(low) else "["
+        hi_b = ")" if high_open or math.isinf(high) else "]"
+        suffix = f" {unit}" if unit else ""
+        return InvalidParameterError(
+            name, f"a finite number in {lo_b}{low:g}, {high:g}{hi_b}{suffix}", value
+        )
+
     if not _is_real(value):
-        raise InvalidParameterError(name, allowed, value)
+        raise error()
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise InvalidParameterError(name, allowed, value) from None
+        raise error() from None
     if not math.isfinite(v):
-        raise InvalidParameterError(name, allowed, value)
+        raise error()
     if (v < low) or (v > high) or (low_open and v == low) or (high_open and v == high):
-        raise InvalidParameterError(name, allowed, value)
+        raise error()
     return v
 
 

@@ -513,23 +513,33 @@ def plan_step(
 
 
 _NOT_NUMBERS = (str, bytes, bool, np.bool_)
+_NUMBER_TYPES = frozenset({float, int, np.float64, np.int64, np.int32})
+
+
+def _floats_error(name: str, value: object, size: int, bound: float, unit: str) -> InvalidParameterError:
+    allowed = f"a sequence of {size} finite numbers"
+    if math.isfinite(bound):
+        allowed += f" in [-{bound:g}, {bound:g}]" + (f" {unit}" if unit else "")
+    return InvalidParameterError(name, allowed, value)
 
 
 def _floats(
     name: str, value: object, size: int, bound: float = math.inf, unit: str = ""
 ) -> tuple[float, ...]:
     """Fast check of a short vector: ``size`` finite numbers (not bool, not str) with |v| <= bound."""
-    allowed = f"a sequence of {size} finite numbers"
-    if math.isfinite(bound):
-        allowed += f" in [-{bound:g}, {bound:g}]" + (f" {unit}" if unit else "")
     try:
-        if isinstance(value, _NOT_NUMBERS) or any(isinstance(v, _NOT_NUMBERS) for v in value):  # type: ignore[attr-defined]
+        if isinstance(value, _NOT_NUMBERS):
             raise TypeError
         out = tuple(map(float, value))  # type: ignore[call-overload]
+        if not set(map(type, value)) <= _NUMBER_TYPES:  # type: ignore[call-overload]
+            # Other types: numbers unless bool / str (e.g. np.float32, np.int16).
+            if any(isinstance(v, _NOT_NUMBERS) for v in value):  # type: ignore[attr-defined]
+                raise TypeError
     except (TypeError, ValueError):
-        raise InvalidParameterError(name, allowed, value) from None
-    if len(out) != size or not all(math.isfinite(v) and abs(v) <= bound for v in out):
-        raise InvalidParameterError(name, allowed, value)
+        raise _floats_error(name, value, size, bound, unit) from None
+    # sum() is NaN / inf if any entry is (or if they overflow, which the bound rejects anyway).
+    if len(out) != size or not math.isfinite(sum(out)) or max(out) > bound or min(out) < -bound:
+        raise _floats_error(name, value, size, bound, unit)
     return out
 
 
