@@ -357,7 +357,9 @@ def test_cli_codegen_validates_flags_and_writes_a_working_planner(tmp_path, caps
         pytest.skip("no C compiler (cc, gcc or clang) on PATH: the 5-step build is not checked")
     codegen.build_shared(out)
     c5 = codegen.load(out)
-    gait = GaitParameters(n_preview=5)
+    # The C planner has no reach rule (lipm_opt.replan): a state the Python plan does not clip
+    # (the thesis policy plans the desired step), so both solve the same boundedness condition.
+    gait = GaitParameters(n_preview=5, velocity_policy="thesis")
     args = ((0.0, 0.01), (0.2, 0.3), (0.0, 0.1), "right", (0.0, -0.1, 0.0), 2.0)
     ref, got = plan_step(gait, *args), c5.plan_step(gait, *args)
     np.testing.assert_allclose(c5.array(got.footholds).reshape(-1, 2), ref.footholds, atol=TOL)
