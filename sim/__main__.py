@@ -12,7 +12,7 @@ import importlib
 import sys
 
 #: Modules providing a subcommand each (``add_parser(subparsers)``), in help order.
-SUBCOMMANDS: tuple[str, ...] = ("sim.stand", "sim.walk", "sim.bench", "sim.push")
+SUBCOMMANDS: tuple[str, ...] = ("sim.stand", "sim.walk", "sim.bench", "sim.push", "sim.robots.cli")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -360,6 +360,9 @@ def build_spec(desc: RobotDescription) -> tuple[mujoco.MjSpec, dict[str, Any]]:
         if any(j for j in body.joints):  # the ankle link itself: a jointless child at the sole
             body = body.add_body(name=f"{side}_sole_body")
             _set_pose(body, pos, quat)
+            body.explicitinertial = True  # massless: the model's mass stays the file's
+            body.mass = 0.0
+            body.inertia = np.zeros(3)
             pos, quat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
         existing = spec.site(site_name)
         keep = (
@@ -378,6 +381,7 @@ def build_spec(desc: RobotDescription) -> tuple[mujoco.MjSpec, dict[str, Any]]:
         box = body.add_geom(name=f"{side}_foot", type=mujoco.mjtGeom.mjGEOM_BOX)
         _set_pose(box, pos + _rotate(quat, centre), quat)
         box.size = half
+        box.density = 0.0  # no mass from the box, whatever the body's inertia source
         box.contype, box.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
         box.friction = np.array(friction)
         box.solref = np.array(solref)
