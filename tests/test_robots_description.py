@@ -290,3 +290,13 @@ def test_sim_robots_cli_bad_json_path_exits_2(capsys: pytest.CaptureFixture[str]
     assert sim_main(["robots", "--json", "/nonexistent_dir_zmp/x.json"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("--json:")
+
+
+def test_wbc_qp_robot_imports_neither_mujoco_nor_sim() -> None:
+    code = (
+        "import sys, wbc_qp.robot as r; r.load_description(sys.argv[1]).build_pinocchio(); "
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('mujoco', 'sim')); "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code, str(LEGS_TOML)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr

@@ -27,6 +27,7 @@ from .jacobians import (
 from .limits import Bounds, Constraint, JointLimits
 from .pinv import damped_velocity, pinv_increment, pinv_velocity, pseudo_inverse
 from .qp import OsqpSettings, QpProblem, QpResult, QpSolver, available_solvers
+from .robot import RobotDescription, RobotDescriptionError, SoleFrame, load_description
 from .stabilizer import Stabilizer, StabilizerGains, StanceAnkleCompensator, ZmpLowPass, lipm_error_poles
 from .tasks import ComTask, Objective, OrientationTask, PositionTask, Task
 from .zmp_constraint import FootRectangle, ZmpConstraint, convex_hull, halfplanes
@@ -46,7 +47,10 @@ __all__ = [
     "QpResult",
     "QpSolveError",
     "QpSolver",
+    "RobotDescription",
+    "RobotDescriptionError",
     "SingularJacobianError",
+    "SoleFrame",
     "Stabilizer",
     "StabilizerGains",
     "StanceAnkleCompensator",
@@ -67,6 +71,7 @@ __all__ = [
     "double_support_nullspace",
     "halfplanes",
     "lipm_error_poles",
+    "load_description",
     "other_side",
     "parse_support",
     "pinv_increment",
