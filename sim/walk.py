@@ -80,6 +80,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -145,6 +146,11 @@ class WalkParameters(WalkingParameters):
         [rad/s] and a constant ``imu_gyro_bias`` (3,) [rad/s] (:class:`sim.imu.ImuNoise`, seeded
         by ``seed``), which matter with ``base_state="estimated"``;
         ``fall_base_height`` [m]; ``zmp_grace_time`` [s]; ``log_rate`` [Hz] of the recorded series.
+    Robot
+        ``robot``: ``"legs"`` (the bundled model) or another name of :func:`sim.robots.get_robot`
+        / the path of a user's description file; :func:`walk_parameters` gives a robot's
+        defaults (its description's ``[walk]`` table, the step width from its sole spacing, the
+        fall height at 2/3 of its home base height).
     """
 
     ft_force_noise: float = 0.0
@@ -153,6 +159,7 @@ class WalkParameters(WalkingParameters):
     imu_gyro_noise: float = 0.0
     imu_gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
     seed: int = 0
+    robot: str = "legs"
     fall_base_height: float = 0.5
     zmp_grace_time: float = 0.2
     log_rate: float = 100.0
@@ -169,7 +176,11 @@ class WalkParameters(WalkingParameters):
         for i, value in enumerate(b):
             check_number(f"imu_gyro_bias[{i}]", value, -0.1, 0.1, "rad/s")
         object.__setattr__(self, "imu_gyro_bias", tuple(float(x) for x in b))
-        check_number("fall_base_height", self.fall_base_height, 0.0, 0.75, "m", open_low=True)
+        check_number("fall_base_height", self.fall_base_height, 0.0, 3.0, "m", open_low=True)
+        if not isinstance(self.robot, str) or not self.robot:
+            raise WalkParameterError(
+                f"robot must be a robot name or a description path, got {self.robot!r}"
+            )
         check_number("zmp_grace_time", self.zmp_grace_time, 0.0, 5.0, "s")
         check_number("log_rate", self.log_rate, 1.0, self.control_rate, "Hz")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool):
@@ -335,6 +346,31 @@ class _VideoHook:
         self.rec.capture(episode.plant.data)
 
 
+def walk_parameters(robot: str = "legs", **overrides: Any) -> WalkParameters:
+    """A robot's default walk: its description's ``[walk]`` values, ``step_width`` = the sole
+    spacing at home [m], ``fall_base_height`` = 2/3 of the home base height [m], then
+    ``overrides``. ``"legs"`` gives :class:`WalkParameters`' own defaults."""
+    if robot == "legs":
+        return WalkParameters(**overrides)
+    from sim.robots import get_robot
+
+    desc = get_robot(robot)
+    kw: dict[str, Any] = {
+        "step_width": round(desc.sole_spacing, 4),
+        "fall_base_height": round(2.0 / 3.0 * desc.base_height, 4),
+    }
+    kw.update(desc.walk)
+    kw.update(overrides)
+    return WalkParameters(robot=robot, **kw)
+
+
+def _turn_limit(desc: Any) -> float:
+    """Largest turn per step [rad]: 2/3 of the smallest hip-yaw range bound (20° for the bundled
+    legs' (-45°, 30°)), at most :data:`MAX_TURN_PER_STEP`."""
+    bound = min(min(-lo, hi) for lo, hi in desc.hip_yaw_range.values())
+    return min(MAX_TURN_PER_STEP, 2.0 / 3.0 * bound)
+
+
 class WalkSimulation:
     """A walk in MuJoCo: plant, walking controller, fall monitor and recorder on one episode loop.
 
@@ -350,13 +386,32 @@ class WalkSimulation:
         hooks: list[Hook] | None = None,
     ) -> None:
         self.params = p = params or WalkParameters()
-        m = model if model is not None else load_mujoco()
         sensors = FootSensorParams(
             force_noise_std=p.ft_force_noise, torque_noise_std=p.ft_torque_noise, seed=p.seed
         )
         imu = ImuNoise(p.imu_orientation_noise, p.imu_gyro_noise, p.imu_gyro_bias, p.seed)
-        self.plant = MujocoPlant(m, load_pinocchio(), "base", sensors, imu)
-        self.robot = bundled_robot(m, self.plant)
+        if p.robot == "legs":
+            m = model if model is not None else load_mujoco()
+            self.plant = MujocoPlant(m, load_pinocchio(), "base", sensors, imu)
+            self.robot = bundled_robot(m, self.plant)
+        else:
+            from sim.robots import get_robot
+            from sim.robots.mujoco_model import build_mujoco
+
+            desc = get_robot(p.robot)
+            pm = desc.build_pinocchio()
+            m = model if model is not None else build_mujoco(desc, pm)
+            self.plant = MujocoPlant(m, pm, desc.base_frame, sensors, imu)
+            names = [pm.names[j] for j in range(2, pm.njoints)]
+            self.robot = WalkingRobot(
+                model=pm,
+                sole_frames=desc.pin_sole_frames,
+                feet=dict(desc.feet),
+                base_frame=desc.base_frame,
+                servo_kp=self.plant.servo_kp(),
+                velocity_limits=np.array([desc.velocity_limits[n] for n in names]),
+                max_turn_per_step=_turn_limit(desc),
+            )
         self.controller = WalkingController(self.robot, p, self.plant.measure(noise=False))
         self.monitor = FallMonitor(
             self.plant, p.fall_base_height, p.zmp_grace_time, round(p.control_rate / 200.0)
@@ -558,6 +613,7 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         "zmp_constraint": args.zmp_constraint,
         "load_feedforward": args.load_feedforward,
         "stop": not args.no_stop,
+        "robot": args.robot,
         "base_state": args.base_state,
         "imu_orientation_noise": args.imu_noise,
         "imu_gyro_noise": args.gyro_noise,
@@ -565,12 +621,22 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
     }
     if args.turn:
         kw["turn_per_step"] = math.radians(args.turn)
-    return WalkParameters(**kw)
+    if args.robot == "legs":
+        return WalkParameters(**kw)
+    # Flags left at the bundled defaults take the robot's defaults (walk_parameters).
+    d = WalkParameters()
+    given = {k: v for k, v in kw.items() if k == "robot" or v != getattr(d, k)}
+    given.pop("robot")
+    return walk_parameters(args.robot, **given)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The walk options (shared with ``sim bench`` for its overrides)."""
     d = WalkParameters()
+    p.add_argument(
+        "--robot", default="legs", metavar="NAME|FILE",
+        help="robot: a name of 'python -m sim robots' (legs, talos) or a description file (legs)",
+    )  # fmt: skip
     p.add_argument("--controller", choices=("qp", "pinv"), default=d.controller, help="WBC (default qp)")
     p.add_argument("--qp-solver", default=d.qp_solver, metavar="NAME", help="qpsolvers name (osqp)")
     p.add_argument(
@@ -659,8 +725,8 @@ def main(args: argparse.Namespace) -> int:
     """``python -m sim walk``: 0 if the walk ended without a fall, 1 after a fall, 2 on bad input."""
     try:
         params = parameters_from_args(args)
-    except WalkParameterError as exc:
-        print(f"error: {exc}")
+    except (WalkParameterError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     from sim.render import RenderUnavailableError
 

@@ -1,0 +1,35 @@
+"""Walking a robot nobody here wrote: Talos from example-robot-data, through its description.
+
+The walk runs the same controller, plant and loop as the bundled legs; the checks use MuJoCo's
+ground truth (where the feet land against the plan, the CoM against the LIPM reference).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.walk import WalkSimulation, walk_parameters
+
+
+@pytest.fixture(scope="module")
+def talos_walk() -> tuple[WalkSimulation, object]:
+    sim = WalkSimulation(walk_parameters("talos", steps=3))
+    return sim, sim.run()
+
+
+def test_talos_walk_parameters_come_from_its_description(talos_walk) -> None:  # type: ignore[no-untyped-def]
+    sim, _ = talos_walk
+    p = sim.params
+    assert p.robot == "talos" and p.step_length == 0.15 and p.k_x == 200.0  # its [walk] table
+    assert abs(p.step_width - 0.170) < 2e-3  # the sole spacing at half_sitting
+    assert abs(sim.controller.z_home - 0.877) < 1e-3  # CoM height of the reduced model
+
+
+def test_talos_walks_and_stops(talos_walk) -> None:  # type: ignore[no-untyped-def]
+    _, rep = talos_walk
+    assert not rep.fell and rep.stopped and rep.steps_completed == 3
+    assert rep.metrics["qp_fallbacks"] == 0
+    assert rep.metrics["com_rms_xy"] < 6e-3  # m (about 4 mm measured over 10 steps)
+    for r in rep.steps:  # MuJoCo's landed sole against the planned landing
+        assert np.linalg.norm(np.subtract(r["landing"], r["planned_landing"])) < 0.03
