@@ -15,10 +15,26 @@ variable form with the stance foot as an equality gives the same solution at a l
 — a square 12 x 12 stack. (4.12): the CoM x, y rows take the stabilizer's velocity command
 (``targets.com_xy_velocity``); without it they use K_po (A.1), i.e. (4.8).
 
-**Double support:** the ``double_support_base`` foot is the base; the other foot is held by an
-equality ``J_foot qdot = v_foot`` (its feedback toward its target placement) in the QP; the objective
-keeps CoM and torso (6 rows for the 6 remaining degrees of freedom). The pseudo-inverse keeps the
-12-row stack with that foot's target held, as in the squat of 4.2.
+**Double support:** the ``double_support_base`` foot is the base; the other foot is held by the same
+6 rows with the high ``hold_*_weight`` s (its feedback toward its target placement), as the
+pseudo-inverse does (the 12-row stack with that foot's target held, the squat of 4.2). Earlier
+versions held it by an equality ``J_foot q̇ = v_foot``: that QP is infeasible whenever the joint
+limits cannot deliver the foot's velocity (61-65 OSQP failures per walk at the speed edge, issue 10)
+and, with only 6 task rows left, ill-conditioned (the other 6 directions held by the damping alone,
+condition number ~3e8, OSQP at its iteration cap). With no active limit and a square invertible
+stack both give the same q̇.
+
+**Always solvable, limits always hard** (issue 10): the only hard constraints are the joint bounds,
+feasible by construction (:mod:`wbc_qp.limits`); tasks are weighted least squares; the ZMP
+constraint and any other stack constraint are soft (one slack each) unless declared hard. Every QP
+solution is projected onto the bounds and re-checked (:meth:`~wbc_qp.qp.QpSolver.solve`), and every
+fallback (another solver, or the damped pseudo-inverse projected onto the bounds) obeys them too
+and is counted in :class:`WbcStats`.
+
+**Tasks as a list** (pink/mink shape): the controller stacks any list of
+:class:`~wbc_qp.tasks.StackTask` (each fills its rows of J and v and gives its weights);
+:meth:`WholeBodyController.default_tasks` is the thesis' stack. Priorities are soft levels (weights
+scaled by ``priority_scale ** -level``).
 
 **δt of (4.12)** is ``gain_time`` (default 8 ms), separate from the control period: with position
 servos δq = qdot δt is the servo error and δt acts as a stiffness (K δt must stay < 2).
@@ -29,8 +45,9 @@ orientations; a damping μ |qdot|² keeps straight-knee postures well posed.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -45,10 +62,19 @@ from .exceptions import (
     check_rotation,
 )
 from .jacobians import StanceKinematics
-from .limits import VELOCITY_MODES, JointLimits
+from .limits import VELOCITY_MODES, Bounds, JointLimits
 from .pinv import damped_velocity
-from .qp import OsqpSettings, QpProblem, QpResult, QpSolver
-from .tasks import ComTask, OrientationTask, PositionTask
+from .qp import OsqpSettings, QpProblem, QpResult, QpSolver, available_solvers
+from .tasks import (
+    ComStackTask,
+    ComTask,
+    FootStackTask,
+    OrientationTask,
+    PositionTask,
+    StackTask,
+    TickContext,
+    TorsoStackTask,
+)
 from .zmp_constraint import ZmpConstraint
 
 METHODS = ("qp", "pinv", "pinv_damped")
@@ -73,7 +99,10 @@ class WbcParameters:
         control_period: time between calls [s] (ZMP prediction, reference-rate limit).
         com_xy_weight, com_z_weight, swing_position_weight, swing_orientation_weight,
         torso_orientation_weight: QP task weights (priorities), > 0.
+        hold_position_weight, hold_orientation_weight: weights of the second foot's rows in double
+            support (held where it stands), > 0.
         damping: μ of the QP/damped pseudo-inverse regularisation ``μ |qdot|²``, >= 0.
+        priority_scale: weight factor between two priority levels of the stack, in (0, 1].
         position_margin: kept from the joint position limits [rad].
         velocity_mode: reading of the velocity limits, see :mod:`wbc_qp.limits`.
         velocity_limit_scale: factor on the model's velocity limits, > 0.
@@ -95,7 +124,10 @@ class WbcParameters:
     swing_position_weight: float = 100.0
     swing_orientation_weight: float = 10.0
     torso_orientation_weight: float = 10.0
+    hold_position_weight: float = 1e4
+    hold_orientation_weight: float = 1e3
     damping: float = 1e-6
+    priority_scale: float = 1e-3
     position_margin: float = 0.0
     velocity_mode: str = "reference_rate"
     velocity_limit_scale: float = 1.0
@@ -115,10 +147,14 @@ class WbcParameters:
             "swing_position_weight",
             "swing_orientation_weight",
             "torso_orientation_weight",
+            "hold_position_weight",
+            "hold_orientation_weight",
             "velocity_limit_scale",
         ):
             check_positive(name, getattr(self, name))
         check_positive("damping", self.damping, allow_zero=True)
+        if not (0.0 < float(self.priority_scale) <= 1.0):
+            raise WbcInputError(f"priority_scale must be in (0, 1], got {self.priority_scale!r}")
         check_positive("position_margin", self.position_margin, allow_zero=True)
         kmax = 0.0
         for name in (
@@ -262,12 +298,28 @@ class WbcOutput(NamedTuple):
 
 @dataclass
 class WbcStats:
-    """Counters over the controller's life."""
+    """Counters over the controller's life.
+
+    Attributes:
+        ticks: calls of :meth:`WholeBodyController.step`.
+        qp_solves: QPs attempted (a fallback solver's included).
+        qp_failures: primary-solver failures.
+        fallbacks: ticks not served by the primary solver (= fallback_solver + fallback_projected).
+        fallback_solver: ticks served by the fallback QP solver.
+        fallback_projected: ticks served by the damped pseudo-inverse projected onto the limits.
+        slack_ticks: ticks where a soft constraint was violated (slack > 1e-9).
+        max_slack: largest slack seen [unit of the constraint, m for the ZMP].
+        last_error: message of the last failure.
+    """
 
     ticks: int = 0
     qp_solves: int = 0
     qp_failures: int = 0
     fallbacks: int = 0
+    fallback_solver: int = 0
+    fallback_projected: int = 0
+    slack_ticks: int = 0
+    max_slack: float = 0.0
     last_error: str = ""
 
 
@@ -279,11 +331,20 @@ class WholeBodyController:
         velocity_limits: joint velocity limits [rad/s] (12,), e.g.
             ``sim.robot.velocity_limit_vector(model)``.
         params: gains and settings.
-        method: "qp" (default), "pinv" (plain inverse, the thesis) or "pinv_damped".
-        zmp_constraint: optional :class:`~wbc_qp.zmp_constraint.ZmpConstraint` (QP only).
-        fallback: on a QP failure, "pinv" (damped pseudo-inverse, counted in :attr:`stats`) or
-            "raise" (re-raise :class:`~wbc_qp.exceptions.QpSolveError`).
+        method: "qp" (default), "pinv" (plain inverse of the thesis' square stack) or
+            "pinv_damped" (damped weighted least squares of the whole stack).
+        zmp_constraint: optional :class:`~wbc_qp.zmp_constraint.ZmpConstraint` (QP only), appended
+            to ``constraints``.
+        fallback: on a QP failure: "pinv" (damped pseudo-inverse projected onto the joint limits),
+            the name of another installed QP solver (tried first, then the projected pseudo-inverse),
+            or "raise" (re-raise :class:`~wbc_qp.exceptions.QpSolveError`). Every fallback is
+            counted in :attr:`stats` and obeys the same limits.
         sole_frames, base_frame: frame names, see :class:`~wbc_qp.configuration.Configuration`.
+        tasks: the task stack (:class:`~wbc_qp.tasks.StackTask` list); None: the thesis' 12 rows
+            (CoM, other foot, torso) of :meth:`default_tasks`. "pinv" needs a square stack.
+        constraints: extra stack constraints (objects with ``rows``, ``weight``, ``linear_weight``
+            and ``compute(ctx) -> Constraint``, like :class:`ZmpConstraint`), QP only; soft ones get
+            a slack variable each.
     """
 
     def __init__(
@@ -296,13 +357,21 @@ class WholeBodyController:
         fallback: str = "pinv",
         sole_frames: dict[str, str] | None = None,
         base_frame: str = "base",
+        tasks: Sequence[StackTask] | None = None,
+        constraints: Sequence[Any] | None = None,
     ) -> None:
         if method not in METHODS:
             raise WbcInputError(f"method must be one of {METHODS}, got {method!r}")
-        if fallback not in FALLBACKS:
-            raise WbcInputError(f"fallback must be one of {FALLBACKS}, got {fallback!r}")
-        if zmp_constraint is not None and method != "qp":
-            raise WbcInputError("zmp_constraint needs method='qp'")
+        if fallback not in FALLBACKS and fallback not in available_solvers():
+            raise WbcInputError(
+                f"fallback must be one of {FALLBACKS} or an installed QP solver "
+                f"{available_solvers()}, got {fallback!r}"
+            )
+        cons = list(constraints or [])
+        if zmp_constraint is not None:
+            cons.append(zmp_constraint)
+        if cons and method != "qp":
+            raise WbcInputError("zmp_constraint / constraints need method='qp'")
         self.params = p = params or WbcParameters()
         self.method, self.fallback = method, fallback
         self.config = Configuration(model, sole_frames, base_frame)
@@ -318,47 +387,133 @@ class WholeBodyController:
             p.velocity_mode,
         )
         self.kinematics = StanceKinematics(self.config)
-        self.com_task = ComTask(p.com_gain)
-        self.swing_position_task = PositionTask(p.swing_position_gain, name="swing_position")
-        self.swing_orientation_task = OrientationTask(p.swing_orientation_gain, name="swing_orientation")
-        self.torso_task = OrientationTask(p.torso_orientation_gain, name="torso_orientation")
-        self.weights = p.task_weights()
+        self.tasks: list[StackTask] = list(self.default_tasks(p) if tasks is None else tasks)
+        if not self.tasks or not all(isinstance(t, StackTask) for t in self.tasks):
+            raise WbcInputError("tasks must be a non-empty sequence of wbc_qp.StackTask")
+        self._slices: list[slice] = []
+        r = 0
+        for t in self.tasks:
+            self._slices.append(slice(r, r + t.dim))
+            r += t.dim
+        self.rows = r
+        if method == "pinv" and r != nj:
+            raise WbcInputError(f"method 'pinv' needs a square stack of {nj} rows, got {r} rows")
+        scale = p.priority_scale
+        self._stack_weights = {
+            key: np.concatenate([t.weights(key) * scale**t.priority for t in self.tasks])
+            for key in ("left", "double")
+        }
+        # Compatibility: the thesis' tasks by name (when the default stack is used).
+        by_name = {t.name: t for t in self.tasks}
+        self.com_task = by_name["com"].task if "com" in by_name else ComTask(p.com_gain)
+        foot = by_name.get("foot")
+        self.swing_position_task = foot.position if foot else PositionTask(p.swing_position_gain)
+        self.swing_orientation_task = (
+            foot.orientation if foot else OrientationTask(p.swing_orientation_gain)
+        )
+        self.torso_task = (
+            by_name["torso"].task if "torso" in by_name else OrientationTask(p.torso_orientation_gain)
+        )
+        #: row weights of the stack in single support (double support: the foot rows hold).
+        self.weights = self._stack_weights["left"]
+        self.constraints = cons
         self.zmp_constraint = zmp_constraint
         self.qp = QpSolver(p.solver, p.osqp, p.native_solver, p.primal_tol, p.dual_tol)
+        self.fallback_qp = (
+            QpSolver(fallback, p.osqp, True, p.primal_tol, p.dual_tol)
+            if fallback not in FALLBACKS
+            else None
+        )
         self.stats = WbcStats()
         self.previous_reference: np.ndarray | None = None
         #: CoM velocity (x, y) commanded at the last tick [m/s] (tracked with a ZMP constraint);
         #: zero (at rest) after a reset. The caller may set it (e.g. measured) before the first tick.
         self.previous_com_velocity: np.ndarray = np.zeros(2)
-        self.last_jacobian = np.zeros((12, nj))
+        self.last_jacobian = np.zeros((r, nj))
         self.last_qp: QpResult | None = None
         self.last_problem: QpProblem | None = None
-        self._double_weights = self.weights.copy()
-        self._double_weights[3:9] = 0.0
+        #: slack of each soft constraint at the last tick [its unit, m for the ZMP].
+        self.last_slack: np.ndarray = np.zeros(sum(1 for c in cons if c.weight is not None))
+        self._build_qp_layout()
+
+    @staticmethod
+    def default_tasks(params: WbcParameters) -> list[StackTask]:
+        """The thesis' 12-row stack (4.13) with the gains and weights of ``params``.
+
+        CoM (3), the non-base foot (position 3, orientation 3: swing tracking, or held in double
+        support with the hold weights) and the torso orientation (3). Append e.g. a
+        :class:`~wbc_qp.tasks.PostureStackTask` for a whole-body posture.
+        """
+        p = params
+        tasks: list[StackTask] = [
+            ComStackTask(p.com_gain, (p.com_xy_weight, p.com_xy_weight, p.com_z_weight)),
+            FootStackTask(
+                p.swing_position_gain,
+                p.swing_orientation_gain,
+                (p.swing_position_weight, p.swing_orientation_weight),
+                (p.hold_position_weight, p.hold_orientation_weight),
+            ),
+            TorsoStackTask(p.torso_orientation_gain, p.torso_orientation_weight),
+        ]
+        return tasks
+
+    def _build_qp_layout(self) -> None:
+        """Preallocate the QP (variables: q̇ and one slack per soft constraint)."""
+        nj = self.config.nj
+        soft = [c for c in self.constraints if c.weight is not None]
+        self._n_var = n = nj + len(soft)
+        m_g = sum(int(c.rows) for c in self.constraints)
+        self._g = np.zeros((m_g, n)) if m_g else None
+        self._hg = np.zeros(m_g) if m_g else None
+        self._cons_rows: list[slice] = []
+        self._slack_rows: list[tuple[int, np.ndarray]] = []
+        r, k = 0, nj
+        for c in self.constraints:
+            sl = slice(r, r + int(c.rows))
+            self._cons_rows.append(sl)
+            if c.weight is not None:
+                self._g[sl, k] = -1.0
+                self._slack_rows.append((k, np.arange(sl.start, sl.stop)))
+                k += 1
+            r = sl.stop
+        self._slack_weight = np.array([c.weight for c in soft], dtype=float)
+        self._slack_linear = np.array([c.linear_weight for c in soft], dtype=float)
+        self._lower = np.zeros(n)
+        self._upper = np.full(n, np.inf)
 
     def reset(self) -> None:
         """Forget the previous reference and warm starts; the previous CoM velocity becomes zero."""
         self.previous_reference = None
         self.previous_com_velocity = np.zeros(2)
         self.qp.reset()
+        if self.fallback_qp is not None:
+            self.fallback_qp.reset()
 
     # ------------------------------------------------------------------ per tick
+    def _context(self, targets: WbcTargets, support: str, base: str) -> TickContext:
+        stance = self.kinematics.compute(base)
+        return TickContext(
+            self.config,
+            support,
+            base,
+            other_side(base),
+            stance,
+            targets,
+            self.params.control_period,
+            self.previous_com_velocity,
+        )
+
+    def _stack(self, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
+        """The stacked Jacobian (rows x nj) and commanded velocity (rows,) of the task list."""
+        j = np.empty((self.rows, self.config.nj))
+        v = np.empty(self.rows)
+        for t, sl in zip(self.tasks, self._slices, strict=True):
+            t.fill(ctx, j[sl], v[sl])
+        return j, v
+
     def task_velocities(self, targets: WbcTargets, base: str) -> np.ndarray:
-        """Commanded stack velocity v (12,) of (4.8)/(4.12) at the current configuration."""
-        cfg = self.config
-        v = np.empty(12)
-        e_c = targets.com_position - cfg.com
-        v[0:3] = self.com_task.velocity_with_command(e_c, targets.com_xy_velocity)
-        if targets.com_velocity is not None:
-            v[0:3] += targets.com_velocity
-        swing = other_side(base)
-        p_ref, r_ref = targets.foot(swing)
-        v[3:6] = self.swing_position_task.gain @ (p_ref - cfg.sole_position[swing])
-        v[6:9] = self.swing_orientation_task.world_velocity(cfg.sole_rotation[swing], r_ref)
-        if targets.swing_velocity is not None:
-            v[3:9] += targets.swing_velocity
-        v[9:12] = self.torso_task.world_velocity(cfg.base_rotation, targets.torso_rotation)
-        return v
+        """Commanded stack velocity v of (4.8)/(4.12) at the current configuration."""
+        return self._stack(self._context(targets, base, base))[1]
 
     def step(
         self, q: np.ndarray, support: str, targets: WbcTargets, *, base: str | None = None
@@ -371,14 +526,21 @@ class WholeBodyController:
             targets: references of this tick.
             base: in double support, the foot taken as the fixed base ("left"/"right"); None uses
                 ``params.double_support_base``. A walk passes the foot that carried the preceding
-                single support, so that the just-landed foot is the one held by the equality.
+                single support, so that the just-landed foot is the one held by its task.
                 Ignored in single support (the stance foot is the base).
 
         The returned ``q_ref`` is kept as :attr:`previous_reference`, the anchor of the
         ``"reference_rate"`` velocity limit at the next tick; if the caller changes the reference it
         sends (e.g. adds the stance-ankle compensation of (4.14)), it should store that value there.
+
+        Raises:
+            WbcInputError: bad ``q`` (shape, non-numeric, non-finite), ``support``, ``base`` or
+                ``targets``.
+            QpSolveError: QP failure with ``fallback="raise"``.
         """
         parse_support(support)
+        if not isinstance(targets, WbcTargets):
+            raise WbcInputError(f"targets must be a WbcTargets, got {type(targets).__name__}")
         p = self.params
         cfg = self.config.update(q)
         if support == "double":
@@ -387,15 +549,19 @@ class WholeBodyController:
                 raise WbcInputError(f"base must be 'left', 'right' or None, got {base!r}")
         else:
             base = support
-        j = self.kinematics.compute(base).stacked
+        ctx = self._context(targets, support, base)
+        j, v = self._stack(ctx)
         self.last_jacobian = j
-        v = self.task_velocities(targets, base)
         if not np.isfinite(v).all():
             raise WbcInputError("targets must be finite: the task velocity (4.12) has NaN/inf entries")
         self.stats.ticks += 1
+        w = self._stack_weights["double" if support == "double" else "left"]
         if self.method == "qp":
+            bounds = self.limits.bounds(
+                cfg.q[7:], p.gain_time, p.control_period, self.previous_reference
+            )
             try:
-                qdot = self._solve_qp(j, v, support, cfg)
+                qdot = self._solve_qp(self.qp, j, v, w, bounds, ctx)
                 label = f"qp/{self.qp.name}"
             except QpSolveError as exc:
                 self.stats.qp_failures += 1
@@ -403,8 +569,7 @@ class WholeBodyController:
                 if self.fallback == "raise":
                     raise
                 self.stats.fallbacks += 1
-                qdot = damped_velocity(j, v, max(p.damping, 1e-9), self.weights)
-                label = "pinv(fallback)"
+                qdot, label = self._fallback(j, v, w, bounds, ctx)
         elif self.method == "pinv":
             try:
                 qdot = np.linalg.solve(j, v)
@@ -414,36 +579,70 @@ class WholeBodyController:
                 ) from exc
             label = "pinv"
         else:
-            qdot = damped_velocity(j, v, p.damping, self.weights)
+            qdot = damped_velocity(j, v, p.damping, w)
             label = "pinv_damped"
         dq = qdot * p.gain_time
         q_ref = cfg.q[7:] + dq
         self.previous_reference = q_ref
-        if self.zmp_constraint is not None:
-            self.previous_com_velocity = j[0:2] @ qdot
+        if self.constraints:
+            self.previous_com_velocity = ctx.stance.com[0:2] @ qdot
         return WbcOutput(qdot, dq, q_ref, v, j, label, base)
 
-    def _solve_qp(self, j: np.ndarray, v: np.ndarray, support: str, cfg: Configuration) -> np.ndarray:
+    def _fallback(
+        self, j: np.ndarray, v: np.ndarray, w: np.ndarray, bounds: Bounds, ctx: TickContext
+    ) -> tuple[np.ndarray, str]:
+        """A counted fallback that obeys the same joint limits (see ``fallback``)."""
+        if self.fallback_qp is not None:
+            try:
+                qdot = self._solve_qp(self.fallback_qp, j, v, w, bounds, ctx)
+                self.stats.fallback_solver += 1
+                return qdot, f"qp/{self.fallback_qp.name}(fallback)"
+            except QpSolveError as exc:
+                self.stats.last_error = str(exc)
+        qdot = damped_velocity(j, v, max(self.params.damping, 1e-9), w)
+        np.clip(qdot, bounds.lower, bounds.upper, out=qdot)  # the limits stay hard
+        self.stats.fallback_projected += 1
+        return qdot, "pinv(fallback)"
+
+    def _solve_qp(
+        self,
+        solver: QpSolver,
+        j: np.ndarray,
+        v: np.ndarray,
+        w: np.ndarray,
+        bounds: Bounds,
+        ctx: TickContext,
+    ) -> np.ndarray:
         p = self.params
-        w = self.weights
-        if support == "double":  # the held foot's rows leave the objective for the equality
-            w = self._double_weights
-            a_eq, b_eq = j[3:9], v[3:9]
-        else:
-            a_eq = b_eq = None
+        nj, n = self.config.nj, self._n_var
         jw = j.T * w
-        h = jw @ j
+        hq = jw @ j
         if p.damping:
-            h.flat[:: h.shape[0] + 1] += p.damping
-        c = -(jw @ v)
-        bounds = self.limits.bounds(cfg.q[7:], p.gain_time, p.control_period, self.previous_reference)
+            hq.flat[:: nj + 1] += p.damping
+        cq = -(jw @ v)
         g = hg = None
-        if self.zmp_constraint is not None:
-            g, hg = self.zmp_constraint.constraint(
-                cfg, support, j[0:2], self.previous_com_velocity, p.control_period
-            )
+        if self.constraints:
+            g, hg = self._g, self._hg
+            for c, sl in zip(self.constraints, self._cons_rows, strict=True):
+                gc, hc = c.compute(ctx)
+                g[sl, :nj] = gc
+                hg[sl] = hc
+        if n == nj:
+            h_mat, c_vec, lo, up = hq, cq, bounds.lower, bounds.upper
+        else:
+            h_mat = np.zeros((n, n))
+            h_mat[:nj, :nj] = hq
+            h_mat.flat[nj * (n + 1) :: n + 1] = self._slack_weight
+            c_vec = np.concatenate([cq, self._slack_linear])
+            lo, up = self._lower.copy(), self._upper.copy()
+            lo[:nj], up[:nj] = bounds.lower, bounds.upper
         self.stats.qp_solves += 1
-        self.last_problem = QpProblem(h, c, g, hg, a_eq, b_eq, bounds.lower, bounds.upper)
-        res = self.qp.solve(self.last_problem)
+        self.last_problem = QpProblem(h_mat, c_vec, g, hg, None, None, lo, up)
+        res = solver.solve(self.last_problem, self._slack_rows)
         self.last_qp = res
-        return res.x
+        if n != nj:
+            self.last_slack = res.x[nj:].copy()
+            self.stats.max_slack = max(self.stats.max_slack, float(self.last_slack.max()))
+            if float(self.last_slack.max()) > 1e-9:
+                self.stats.slack_ticks += 1
+        return res.x[:nj]

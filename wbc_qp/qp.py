@@ -24,6 +24,7 @@ and dual residual (stationarity) recomputed here; a failure raises
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, NamedTuple
 
@@ -386,8 +387,18 @@ class QpSolver:
             iters = int(info.iter)
         return x, found, "found" if found else "not found", iters, z, y, z_box
 
-    def solve(self, problem: QpProblem) -> QpResult:
-        """Solve and check; raise :class:`QpSolveError` on any failure."""
+    def solve(self, problem: QpProblem, slack_rows: Sequence[tuple[int, np.ndarray]] = ()) -> QpResult:
+        """Solve, project onto the box, re-check; raise :class:`QpSolveError` on any failure.
+
+        Acceptance: the solver's status, then the primal residual (<= ``primal_tol``) and the dual
+        residual (<= ``dual_tol (1 + |c|_inf)``) of the raw solution. The raw solution of an
+        iterative solver (OSQP without a successful polish, proxqp) may still cross a bound by a
+        few 1e-6: it is then projected onto the box ``lower <= x <= upper``, so the returned ``x``
+        meets every bound exactly (tolerance 0); the rows of G and A are re-checked at the projected
+        point. ``slack_rows`` lists the slack variables of soft constraints as (variable index, its
+        rows of G, each with coefficient -1 on it): after the projection each slack is raised
+        just enough to cover its rows again, so soft rows hold exactly as well.
+        """
         self.n_solves += 1
         n = problem.c.shape[0]
         m_g = 0 if problem.G is None else problem.G.shape[0]
@@ -409,8 +420,27 @@ class QpSolver:
                     "dual_scale": dual_scale,
                 },
             )
-        if not (self.native and self.solver == "daqp"):  # daqp returns fresh arrays
-            x = np.array(x, copy=True)
+        x = np.array(x, dtype=float, copy=True)
+        if pr > 0.0:  # project onto the box, re-cover the soft rows, re-check the rest
+            if problem.lower is not None:
+                np.maximum(x, problem.lower, out=x)
+            if problem.upper is not None:
+                np.minimum(x, problem.upper, out=x)
+            if slack_rows and problem.G is not None:
+                gx = problem.G @ x - problem.h
+                for var, rows in slack_rows:
+                    over = float(gx[rows].max())
+                    if over > 0.0:
+                        x[var] += over
+                        if problem.upper is not None and x[var] > problem.upper[var]:
+                            x[var] = problem.upper[var]
+            pr = primal_residual(problem, x)
+            if not pr <= self.primal_tol:
+                self._fail(
+                    problem,
+                    f"{status}, residual check failed after the projection onto the bounds",
+                    {"iterations": iters, "primal_residual": pr},
+                )
         self._last_x = x
         return QpResult(x, self.name, status, iters, pr, dr, z, y, z_box)
 

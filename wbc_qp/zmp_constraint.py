@@ -10,9 +10,16 @@ acceleration, ``ẍ_c ≈ (J_c,xy qdot - ẋ_prev) / dt``. The predicted ZMP is 
 
 The support polygon is the convex hull of the support foot rectangles (sole frames, world xy).
 The constraint has a fixed number of rows (``max_edges``, 8 covers two rectangles); unused rows are
-inactive (``h = +inf``), so the QP keeps one shape. It is a hard constraint: if no CoM velocity
+inactive (``h = +inf``), so the QP keeps one shape.
+
+**Hard or soft.** With ``weight=None`` it is a hard constraint, as in the thesis: if no CoM velocity
 within the joint limits puts the predicted ZMP inside the polygon, the QP is infeasible and
-:class:`~wbc_qp.exceptions.QpSolveError` lets the caller fall back. The previous CoM velocity
+:class:`~wbc_qp.exceptions.QpSolveError` lets the caller fall back. With a ``weight`` it is soft
+(always feasible): the controller adds one slack variable σ >= 0 [m], the distance the predicted ZMP
+may lie outside the polygon, to every row, ``G q̇ - σ <= h``, and the cost ``weight/2 σ² +
+linear_weight σ``. The linear term makes the penalty exact for small pushes (no violation while
+the row's multiplier stays below it); the quadratic one bounds the violation when the tasks pull
+hard. The previous CoM velocity
 starts at zero (robot at rest) unless the caller sets ``WholeBodyController.previous_com_velocity``.
 """
 
@@ -25,6 +32,7 @@ import numpy as np
 from .configuration import Configuration
 from .exceptions import WbcInputError, check_positive
 from .limits import Constraint
+from .tasks import TickContext
 
 
 @dataclass(frozen=True)
@@ -95,7 +103,12 @@ class ZmpConstraint:
         margin: distance kept from the polygon edges [m], >= 0.
         gravity: g [m/s²].
         max_edges: rows of the constraint (>= the hull's edge count; 8 for two rectangles).
+        weight: None (hard constraint) or the quadratic slack weight > 0 [1/m²] (soft, see the
+            module docstring).
+        linear_weight: linear slack weight >= 0 [1/m] (soft only).
     """
+
+    name = "zmp"
 
     def __init__(
         self,
@@ -103,6 +116,8 @@ class ZmpConstraint:
         margin: float = 0.0,
         gravity: float = 9.81,
         max_edges: int = 8,
+        weight: float | None = None,
+        linear_weight: float = 0.0,
     ) -> None:
         for side in ("left", "right"):
             if not isinstance(feet.get(side), FootRectangle):
@@ -114,6 +129,26 @@ class ZmpConstraint:
             raise WbcInputError(f"max_edges must be >= 4, got {max_edges}")
         self.max_edges = int(max_edges)
         self._corners = {s: r.corners() for s, r in self.feet.items()}
+        self.weight = None if weight is None else check_positive("weight", weight)
+        self.linear_weight = check_positive("linear_weight", linear_weight, allow_zero=True)
+        if self.weight is None and self.linear_weight:
+            raise WbcInputError("linear_weight needs a weight (a soft constraint); got weight=None")
+
+    @property
+    def soft(self) -> bool:
+        """True when the constraint has a slack (``weight`` given)."""
+        return self.weight is not None
+
+    @property
+    def rows(self) -> int:
+        """Number of rows of :meth:`constraint` (fixed: ``max_edges``)."""
+        return self.max_edges
+
+    def compute(self, ctx: TickContext) -> Constraint:
+        """:meth:`constraint` from the controller's tick context (the stack-constraint contract)."""
+        return self.constraint(
+            ctx.config, ctx.support, ctx.stance.com[0:2], ctx.previous_com_velocity, ctx.control_period
+        )
 
     def polygon(self, config: Configuration, support: str) -> np.ndarray:
         """CCW vertices (k x 2) of the support polygon in world xy [m]."""
