@@ -28,20 +28,35 @@ from .limits import Bounds, Constraint, JointLimits
 from .pinv import damped_velocity, pinv_increment, pinv_velocity, pseudo_inverse
 from .qp import OsqpSettings, QpProblem, QpResult, QpSolver, available_solvers
 from .stabilizer import Stabilizer, StabilizerGains, StanceAnkleCompensator, ZmpLowPass, lipm_error_poles
-from .tasks import ComTask, Objective, OrientationTask, PositionTask, Task
+from .tasks import (
+    ComStackTask,
+    ComTask,
+    FootStackTask,
+    Objective,
+    OrientationTask,
+    PositionTask,
+    PostureStackTask,
+    StackTask,
+    Task,
+    TickContext,
+    TorsoStackTask,
+)
 from .zmp_constraint import FootRectangle, ZmpConstraint, convex_hull, halfplanes
 
 __all__ = [
     "Bounds",
+    "ComStackTask",
     "ComTask",
     "Configuration",
     "Constraint",
     "FootRectangle",
+    "FootStackTask",
     "JointLimits",
     "Objective",
     "OrientationTask",
     "OsqpSettings",
     "PositionTask",
+    "PostureStackTask",
     "QpProblem",
     "QpResult",
     "QpSolveError",
@@ -49,10 +64,13 @@ __all__ = [
     "SingularJacobianError",
     "Stabilizer",
     "StabilizerGains",
+    "StackTask",
     "StanceAnkleCompensator",
     "StanceJacobians",
     "StanceKinematics",
     "Task",
+    "TickContext",
+    "TorsoStackTask",
     "WbcInputError",
     "WbcOutput",
     "WbcParameters",
