@@ -218,3 +218,25 @@ def test_per_call_double_support_base_equals_parameter(method: str) -> None:
     assert left.base_side == "left"
     with pytest.raises(WbcInputError, match="base"):
         per_call.step(q, "double", t, base="middle")
+
+
+def test_step_validates_q_and_targets() -> None:
+    """Issue 13 item 13: typed errors naming the argument (and q's shape), not AttributeError."""
+    wbc = WholeBodyController(MODEL, VEL)
+    wbc.config.update(Q_HOME)
+    t = WbcTargets.hold(wbc.config)
+    with pytest.raises(WbcInputError, match="targets must be a WbcTargets, got NoneType"):
+        wbc.step(Q_HOME, "left", None)  # type: ignore[arg-type]
+    with pytest.raises(WbcInputError, match=r"q must be a numeric array of shape \(19,\)"):
+        wbc.step("abc", "left", t)  # type: ignore[arg-type]
+    with pytest.raises(WbcInputError, match=r"q must have shape \(19,\), got \(18,\)"):
+        wbc.step(Q_HOME[:18], "left", t)
+    bad = Q_HOME.copy()
+    bad[9] = np.inf
+    with pytest.raises(WbcInputError, match="q must be finite"):
+        wbc.step(bad, "left", t)
+    assert wbc.stats.ticks == 0
+    # a list is accepted as q and gives the same command as the array
+    out_list = wbc.step(list(Q_HOME), "left", t)
+    out_arr = WholeBodyController(MODEL, VEL).step(Q_HOME, "left", t)
+    assert np.array_equal(out_list.q_ref, out_arr.q_ref)

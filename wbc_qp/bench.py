@@ -3,15 +3,20 @@
 Usage::
 
     python -m wbc_qp.bench [--ticks 2000] [--out wbc_qp_bench.json] [--solvers osqp daqp ...]
+                           [--scenarios squat swing stress]
 
-Two kinematic scenarios on the bundled model (1 kHz, δt = dt = 1 ms, joints integrate q_ref, the
+Kinematic scenarios on the bundled model (1 kHz, δt = dt = 1 ms, joints integrate q_ref, the
 left sole fixed):
 
 * ``squat`` — the squat of 4.2 in double support: CoM z = h0 + 2 cm sin(2πt/2 s), x, y held, both
   feet held (the pseudo-inverse keeps the right foot as a held "swing" task, as in the thesis);
 * ``swing`` — single support on the left foot: CoM x, y follow a 1 cm, 1 Hz circle through the
   stabilizer-style velocity command of (4.12), z held, the right sole lifts 3 cm and moves 5 cm
-  forward and back (1 Hz, with feed-forward velocity), torso upright.
+  forward and back (1 Hz, with feed-forward velocity), torso upright;
+* ``stress`` (not run by default) — issue 10's stress problem: from home, CoM target 0.3 m forward
+  and 0.3 m down (out of reach), in double and single support, gain_time = 1 ms and 8 ms, every
+  solver; rows report the worst position and velocity limit violation [rad, rad/s] against the
+  model's limits and the fallbacks (``--ticks`` per run; 10^4 for the issue's figure).
 
 Per method: median and 90th percentile of one :meth:`WholeBodyController.step` (kinematics, tasks,
 solve, q_ref = q + δq) in µs; the per-tick tracking error ``max |J qdot - v| dt`` over the position
@@ -20,15 +25,18 @@ tracking error over the run [m]; the drift of the held/swing foot from its refer
 fallbacks. If ``pin-pink`` is importable (extra ``compare``) pink runs the same squat with the
 feet as equality constraints, on OSQP and DAQP.
 
-Targets on the project's 2-core machine: pseudo-inverse <= 60 µs, QP/daqp <= 80 µs, QP/osqp <= 500
-µs, each with a per-tick tracking error <= 1e-6 m.
+Targets on the project's 2-core machine (issue 10): pseudo-inverse <= 40 µs, QP/daqp <= 60 µs,
+QP/osqp <= 120 µs, each with a per-tick tracking error <= 1e-6 m.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
+import sys
+import tempfile
 import time
 import warnings
 from collections.abc import Callable
@@ -43,7 +51,10 @@ from .controller import WbcParameters, WbcTargets, WholeBodyController
 from .qp import available_solvers
 
 DT = 1e-3
-TARGETS_US = {"pinv": 60.0, "qp/daqp": 80.0, "qp/osqp": 500.0}
+TARGETS_US = {"pinv": 40.0, "qp/daqp": 60.0, "qp/osqp": 120.0}
+#: Upper bound of --ticks: one run keeps one float per tick (8 bytes) and takes ~0.1-0.5 ms per tick
+#: here, so 10^6 ticks is ~8 MB and a few minutes per row.
+MAX_TICKS = 1_000_000
 
 
 def load_model() -> tuple[pin.Model, np.ndarray, np.ndarray]:
@@ -139,6 +150,91 @@ def run_controller(
     }
 
 
+def run_stress(
+    model: pin.Model,
+    vel: np.ndarray,
+    q_home: np.ndarray,
+    solver: str,
+    native: bool,
+    support: str,
+    gain_time: float,
+    ticks: int,
+) -> dict[str, Any]:
+    """Issue 10's stress problem; worst limit violations against the model's own limits."""
+    params = WbcParameters(gain_time=gain_time, control_period=DT, solver=solver, native_solver=native)
+    wbc = WholeBodyController(model, vel, params)
+    cfg = wbc.config.update(q_home)
+    t = WbcTargets.hold(cfg)
+    t.com_position = t.com_position + np.array([0.3, 0.0, -0.3])
+    sole = cfg.sole("left").copy()
+    lo, hi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
+    q, prev = q_home.copy(), None
+    pos = rate = -np.inf
+    times = np.empty(ticks)
+    for k in range(ticks):
+        t0 = time.perf_counter()
+        out = wbc.step(q, support, t)
+        times[k] = time.perf_counter() - t0
+        anchor = q[7:] if prev is None else prev
+        pos = max(pos, float(np.max(np.r_[lo - out.q_ref, out.q_ref - hi])))
+        rate = max(rate, float(np.max(np.abs(out.q_ref - anchor) / DT - vel)))
+        prev = out.q_ref
+        q = stance_fixed_configuration(model, out.q_ref, "left", sole)
+    us = times[ticks // 10 :] * 1e6
+    return {
+        "scenario": f"stress/{support}/{gain_time * 1e3:g}ms",
+        "method": f"qp/{wbc.qp.name}",
+        "median_us": float(np.median(us)),
+        "p90_us": float(np.percentile(us, 90)),
+        "position_violation_rad": max(pos, 0.0),
+        "velocity_violation_rad_s": max(rate, 0.0),
+        "fallbacks": wbc.stats.fallbacks,
+        "qp_failures": wbc.stats.qp_failures,
+        "ticks": ticks,
+    }
+
+
+def format_stress(rows: list[dict[str, Any]]) -> str:
+    """Plain-text table of the stress rows."""
+    head = (
+        f"{'scenario':<20} {'method':<22} {'median µs':>10} {'pos viol rad':>13} "
+        f"{'vel viol rad/s':>15} {'fb':>3} {'fail':>4}"
+    )
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(
+            f"{r['scenario']:<20} {r['method']:<22} {r['median_us']:>10.1f} "
+            f"{r['position_violation_rad']:>13.1e} {r['velocity_violation_rad_s']:>15.1e} "
+            f"{r['fallbacks']:>3d} {r['qp_failures']:>4d}"
+        )
+    return "\n".join(lines)
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same directory + os.replace."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def check_output_path(path: Path) -> str | None:
+    """None if ``path`` can be written (atomically), else the reason."""
+    if path.is_dir():
+        return f"--out must be a file path, got the directory {str(path)!r}"
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        return f"--out directory {str(parent)!r} does not exist"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"--out directory {str(parent)!r} is not writable"
+    return None
+
+
 def run_pink(
     model: pin.Model, vel: np.ndarray, q_home: np.ndarray, solver: str, ticks: int
 ) -> dict[str, Any] | None:
@@ -222,21 +318,56 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's convention: exit 2 with one line on stderr, no usage dump."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def _ticks(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--ticks must be an integer, got {text!r}") from exc
+    if not 20 <= value <= MAX_TICKS:
+        raise argparse.ArgumentTypeError(f"--ticks must be in [20, {MAX_TICKS}] ticks, got {value}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``python -m wbc_qp.bench``."""
-    parser = argparse.ArgumentParser(prog="python -m wbc_qp.bench", description=__doc__.split("\n")[0])
-    parser.add_argument("--ticks", type=int, default=2000, help="control ticks per run (>= 20)")
-    parser.add_argument("--out", type=Path, default=Path("wbc_qp_bench.json"), help="JSON output path")
+    parser = _Parser(prog="python -m wbc_qp.bench", description=__doc__.split("\n")[0])
+    parser.add_argument(
+        "--ticks",
+        type=_ticks,
+        default=2000,
+        help=f"control ticks per run, in [20, {MAX_TICKS}] (2000)",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("wbc_qp_bench.json"),
+        help="JSON output path, written atomically (checked before the run)",
+    )
     parser.add_argument(
         "--solvers", nargs="+", default=["osqp", "daqp", "quadprog", "proxqp"], help="QP solvers to run"
     )
-    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=list(SCENARIOS))
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=list(SCENARIOS),
+        choices=[*SCENARIOS, "stress"],
+        help="scenarios (default: squat swing; stress: issue 10's unreachable targets)",
+    )
     args = parser.parse_args(argv)
-    if args.ticks < 20:
-        parser.error(f"--ticks must be >= 20, got {args.ticks}")
     unknown = [s for s in args.solvers if s not in available_solvers()]
     if unknown:
         parser.error(f"--solvers must be among the installed {available_solvers()}, got {unknown}")
+    reason = check_output_path(args.out)
+    if reason:
+        parser.error(reason)
     model, vel, q_home = load_model()
     runs: list[tuple[str, str, bool]] = [("pinv", "osqp", True), ("pinv_damped", "osqp", True)]
     for s in args.solvers:
@@ -246,7 +377,7 @@ def main(argv: list[str] | None = None) -> int:
             runs.append(("qp", s, False))
     run_controller(model, vel, q_home, "qp", "osqp", True, "squat", 300)  # warm-up, discarded
     rows = []
-    for scenario in args.scenarios:
+    for scenario in (s for s in args.scenarios if s in SCENARIOS):
         for method, solver, native in runs:
             rows.append(run_controller(model, vel, q_home, method, solver, native, scenario, args.ticks))
     pink_note = "pin-pink not installed (pip install 'zmp-walk[compare]')"
@@ -256,10 +387,22 @@ def main(argv: list[str] | None = None) -> int:
             if r is not None:
                 rows.append(r)
                 pink_note = "pink on the squat: CoM + torso tasks, feet as equality constraints"
-    print(format_table(rows))
-    print(pink_note)
+    stress = []
+    if "stress" in args.scenarios:
+        for s in args.solvers:
+            for support in ("double", "left"):
+                for gain_time in (DT, 0.008):
+                    native = s in ("osqp", "daqp")
+                    stress.append(
+                        run_stress(model, vel, q_home, s, native, support, gain_time, args.ticks)
+                    )
+    if rows:
+        print(format_table(rows))
+        print(pink_note)
+    if stress:
+        print(format_stress(stress))
     report = {
-        "command": "python -m wbc_qp.bench " + " ".join(argv if argv is not None else []),
+        "command": "python -m wbc_qp.bench " + " ".join(argv if argv is not None else sys.argv[1:]),
         "machine": {
             "platform": platform.platform(),
             "python": platform.python_version(),
@@ -269,9 +412,10 @@ def main(argv: list[str] | None = None) -> int:
         "targets_us": TARGETS_US,
         "target_tick_error_m": 1e-6,
         "results": rows,
+        "stress": stress,
         "note": pink_note,
     }
-    args.out.write_text(json.dumps(report, indent=2))
+    write_atomic(args.out, json.dumps(report, indent=2))
     print(f"wrote {args.out}")
     return 0
 

@@ -14,6 +14,7 @@ Jacobians and the CoM Jacobian (one ``computeJointJacobians`` + ``updateFramePla
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
@@ -103,38 +104,62 @@ class Configuration:
         self.sole_position: dict[str, np.ndarray] = {}
         self.sole_rotation: dict[str, np.ndarray] = {}
         self.base_rotation: np.ndarray = np.eye(3)
+        self._q_key: bytes = b""
+        pin.framesForwardKinematics(model, self.data, self.q)
+        pin.centerOfMass(model, self.data, self.q)
+        self.com = self.data.com[0]
+        for side, fid in self.sole_frame.items():
+            placement = self.data.oMf[fid]
+            self.sole_position[side] = placement.translation
+            self.sole_rotation[side] = placement.rotation
+        self.base_rotation = self.data.oMf[self.base_frame].rotation
         self.update(self.q if q is None else q)
 
     # ------------------------------------------------------------------ evaluation
     def check_q(self, q: np.ndarray) -> np.ndarray:
-        """Validate a configuration: shape (nq,), finite, unit base quaternion."""
-        arr = np.asarray(q, dtype=float)
-        if arr.shape != (self.model.nq,):
-            raise WbcInputError(f"q must have shape ({self.model.nq},), got {arr.shape}")
-        if not np.isfinite(arr).all():
-            raise WbcInputError("q must be finite (no NaN/inf)")
+        """Validate a configuration: numeric, shape (nq,), finite, unit base quaternion."""
+        nq = self.model.nq
+        if type(q) is np.ndarray and q.dtype == np.float64:
+            arr = q
+        else:
+            try:
+                arr = np.asarray(q, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise WbcInputError(
+                    f"q must be a numeric array of shape ({nq},) (base position [m], quaternion "
+                    f"x, y, z, w, joint angles [rad]), got {type(q).__name__} {str(q)[:40]!r}"
+                ) from exc
+        if arr.shape != (nq,):
+            raise WbcInputError(f"q must have shape ({nq},), got {arr.shape}")
         quat = arr[3:7]
-        norm = float(quat @ quat) ** 0.5
-        if abs(norm - 1.0) > QUATERNION_TOL:
+        norm2 = float(quat @ quat)
+        if not math.isfinite(float(arr @ arr)):  # NaN/inf (or |q| > 1e154) propagate to the sum
+            raise WbcInputError(f"q must be finite (no NaN/inf) with shape ({nq},), got {arr}")
+        if abs(math.sqrt(norm2) - 1.0) > QUATERNION_TOL:
             raise WbcInputError(
                 f"q[3:7] (base quaternion x, y, z, w) must have unit norm within {QUATERNION_TOL}, "
-                f"got {norm}"
+                f"got {math.sqrt(norm2)}"
             )
         return arr
 
     def update(self, q: np.ndarray) -> Configuration:
-        """Evaluate kinematics, world joint Jacobians and the CoM Jacobian at ``q`` (nq,)."""
-        self.q = self.check_q(q).copy()
+        """Evaluate kinematics, world joint Jacobians and the CoM Jacobian at ``q`` (nq,).
+
+        A call with the configuration of the last call (bit for bit) keeps the cached kinematics:
+        a loop that evaluates the state once and then calls the controller pays for it once.
+        """
+        arr = self.check_q(q)
+        key = arr.tobytes()
+        if key == self._q_key:
+            return self
+        self.q = arr.copy()
         m, d = self.model, self.data
         pin.computeJointJacobians(m, d, self.q)
         pin.updateFramePlacements(m, d)
         self.com_jacobian = pin.jacobianCenterOfMass(m, d, False)
-        self.com = d.com[0]
-        for side, fid in self.sole_frame.items():
-            placement = d.oMf[fid]
-            self.sole_position[side] = placement.translation
-            self.sole_rotation[side] = placement.rotation
-        self.base_rotation = d.oMf[self.base_frame].rotation
+        self._q_key = key
+        # com, sole_position/rotation and base_rotation are views of Pinocchio's data (set once in
+        # __init__): they follow every evaluation.
         return self
 
     # ------------------------------------------------------------------ queries

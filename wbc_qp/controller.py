@@ -619,7 +619,8 @@ class WholeBodyController:
         hq = jw @ j
         if p.damping:
             hq.flat[:: nj + 1] += p.damping
-        cq = -(jw @ v)
+        cq = jw @ v
+        np.negative(cq, out=cq)
         g = hg = None
         if self.constraints:
             g, hg = self._g, self._hg

@@ -72,34 +72,34 @@ class StanceKinematics:
 
     def __init__(self, config: Configuration) -> None:
         self.config = config
+        self._lever_points = np.zeros((2, 4))  # (c - p_f, p_s - p_f) padded with a 0
 
     def compute(self, base_side: str) -> StanceJacobians:
         """Stance-fixed Jacobians at the configuration's last :meth:`Configuration.update`."""
         cfg = self.config
         swing = other_side(base_side)
-        j_f = cfg.frame_jacobian(cfg.sole_frame[base_side])[:, 6:]
-        j_s = cfg.frame_jacobian(cfg.sole_frame[swing])[:, 6:]
-        jf_lin, jf_ang = j_f[:3], j_f[3:]
+        j_f = cfg.frame_jacobian(cfg.sole_frame[base_side])
+        j_s = cfg.frame_jacobian(cfg.sole_frame[swing])
+        jf_lin, jf_ang = j_f[:3, 6:], j_f[3:, 6:]
         p_f = cfg.sole_position[base_side]
-        a = (cfg.com - p_f).tolist()
-        b = (cfg.sole_position[swing] - p_f).tolist()
-        levers = np.array(  # [[c - p_f]x; [p_s - p_f]x], 6 x 3
-            [
-                [0.0, -a[2], a[1]],
-                [a[2], 0.0, -a[0]],
-                [-a[1], a[0], 0.0],
-                [0.0, -b[2], b[1]],
-                [b[2], 0.0, -b[0]],
-                [-b[1], b[0], 0.0],
-            ]
-        )
-        out = np.empty((self.ROWS, cfg.nj))
+        lev = self._lever_points
+        lev[0, :3] = cfg.com
+        lev[1, :3] = cfg.sole_position[swing]
+        lev[:, :3] -= p_f
+        # [[c - p_f]x; [p_s - p_f]x] (6 x 3) from the padded points by one gather
+        levers = (lev[:, _SKEW_INDEX] * _SKEW_SIGN).reshape(6, 3)
         cross = levers @ jf_ang
-        out[0:3] = cfg.com_jacobian[:, 6:] - jf_lin + cross[0:3]
-        out[3:6] = j_s[:3] - jf_lin + cross[3:6]
-        out[6:9] = j_s[3:] - jf_ang
-        out[9:12] = -jf_ang
+        out = np.empty((self.ROWS, cfg.nj))
+        np.subtract(cfg.com_jacobian[:, 6:], jf_lin, out=out[0:3])
+        np.subtract(j_s[:, 6:], j_f[:, 6:], out=out[3:9])
+        out[0:6] += cross
+        np.negative(jf_ang, out=out[9:12])
         return StanceJacobians(base_side, out[0:3], out[3:9], out[9:12], out)
+
+
+#: skew(a) = [[0, -a2, a1], [a2, 0, -a0], [-a1, a0, 0]] gathered from (a0, a1, a2, 0).
+_SKEW_INDEX = np.array([[3, 2, 1], [2, 3, 0], [1, 0, 3]])
+_SKEW_SIGN = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, -1.0], [-1.0, 1.0, 0.0]])
 
 
 def stance_jacobians(config: Configuration, base_side: str) -> StanceJacobians:

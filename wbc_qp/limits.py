@@ -125,9 +125,11 @@ class JointLimits:
             half = self.velocity * control_period
         a_lo = anchor - half
         a_hi = anchor + half
-        return np.minimum(np.maximum(self.lower, a_lo), a_hi), np.minimum(
-            np.maximum(self.upper, a_lo), a_hi
-        )
+        lo = np.maximum(self.lower, a_lo)
+        np.minimum(lo, a_hi, out=lo)
+        hi = np.maximum(self.upper, a_lo, out=a_lo)
+        np.minimum(hi, a_hi, out=hi)
+        return lo, hi
 
     def bounds(
         self,
@@ -146,7 +148,11 @@ class JointLimits:
         """
         lo, hi = self.reference_interval(q, gain_time, control_period, previous_reference)
         inv = 1.0 / gain_time
-        return Bounds((lo - q) * inv, (hi - q) * inv)
+        lo = lo - q
+        lo *= inv
+        hi = hi - q
+        hi *= inv
+        return Bounds(lo, hi)
 
     def constraint(
         self,

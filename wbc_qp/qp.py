@@ -23,6 +23,7 @@ and dual residual (stationarity) recomputed here; a failure raises
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -139,6 +140,18 @@ def primal_residual(p: QpProblem, x: np.ndarray) -> float:
     if p.A is not None and p.A.shape[0]:
         r = max(r, float(np.abs(p.A @ x - p.b).max()))
     return r
+
+
+def _box_violation(lower: np.ndarray | None, upper: np.ndarray | None, x: np.ndarray) -> float:
+    """Max violation of ``lower <= x <= upper`` (NaN for a non-finite x)."""
+    r = 0.0
+    if lower is not None:
+        r = float((lower - x).max())
+    if upper is not None:
+        r = max(r, float((x - upper).max())) if r == r else r
+    if not math.isfinite(r) or not math.isfinite(float(x @ x)):
+        return float("nan")
+    return max(r, 0.0)
 
 
 def dual_residual(
@@ -406,7 +419,10 @@ class QpSolver:
         x, found, status, iters, z, y, z_box = self._backend(problem, n, m_g, m_a)
         if not found or x is None:
             self._fail(problem, status, {"iterations": iters})
-        pr = primal_residual(problem, x)
+        lo, up, g_mat = problem.lower, problem.upper, problem.G
+        box = _box_violation(lo, up, x)  # NaN for a non-finite x
+        rows = problem.A is not None or (g_mat is not None and g_mat.shape[0] > 0)
+        pr = max(box, primal_residual(problem._replace(lower=None, upper=None), x)) if rows else box
         dr = dual_residual(problem, x, z, y, z_box)
         dual_scale = 1.0 + float(np.abs(problem.c).max())
         if not (pr <= self.primal_tol and dr <= self.dual_tol * dual_scale):  # also catches NaN
@@ -421,26 +437,29 @@ class QpSolver:
                 },
             )
         x = np.array(x, dtype=float, copy=True)
-        if pr > 0.0:  # project onto the box, re-cover the soft rows, re-check the rest
-            if problem.lower is not None:
-                np.maximum(x, problem.lower, out=x)
-            if problem.upper is not None:
-                np.minimum(x, problem.upper, out=x)
-            if slack_rows and problem.G is not None:
-                gx = problem.G @ x - problem.h
-                for var, rows in slack_rows:
-                    over = float(gx[rows].max())
+        if box > 0.0:  # project onto the box, re-cover the soft rows, re-check the rest
+            if lo is not None:
+                np.maximum(x, lo, out=x)
+            if up is not None:
+                np.minimum(x, up, out=x)
+            if slack_rows and g_mat is not None:
+                gx = g_mat @ x - problem.h
+                for var, idx in slack_rows:
+                    over = float(gx[idx].max())
                     if over > 0.0:
                         x[var] += over
-                        if problem.upper is not None and x[var] > problem.upper[var]:
-                            x[var] = problem.upper[var]
-            pr = primal_residual(problem, x)
-            if not pr <= self.primal_tol:
-                self._fail(
-                    problem,
-                    f"{status}, residual check failed after the projection onto the bounds",
-                    {"iterations": iters, "primal_residual": pr},
-                )
+                        if up is not None and x[var] > up[var]:
+                            x[var] = up[var]
+            if rows:
+                pr = primal_residual(problem, x)
+                if not pr <= self.primal_tol:
+                    self._fail(
+                        problem,
+                        f"{status}, residual check failed after the projection onto the bounds",
+                        {"iterations": iters, "primal_residual": pr},
+                    )
+            else:
+                pr = 0.0
         self._last_x = x
         return QpResult(x, self.name, status, iters, pr, dr, z, y, z_box)
 

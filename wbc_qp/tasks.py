@@ -284,6 +284,7 @@ class FootStackTask(StackTask):
         self.position = PositionTask(position_gain, name=f"{name}.position")
         self.orientation = OrientationTask(orientation_gain, name=f"{name}.orientation")
         self._kp = np.diag(self.position.gain).copy() if _is_diagonal(self.position.gain) else None
+        self._ko = _diagonal_or_none(self.orientation.gain)
         self._w = {
             "swing": np.repeat(as_weight_vector(f"{name}.swing_weight", swing_weight, 2), 3),
             "hold": np.repeat(as_weight_vector(f"{name}.hold_weight", hold_weight, 2), 3),
@@ -298,7 +299,7 @@ class FootStackTask(StackTask):
         p_ref, r_ref = t.foot(ctx.other)
         e = p_ref - cfg.sole_position[ctx.other]
         velocity[0:3] = self._kp * e if self._kp is not None else self.position.gain @ e
-        velocity[3:6] = self.orientation.world_velocity(cfg.sole_rotation[ctx.other], r_ref)
+        velocity[3:6] = _angular_command(cfg.sole_rotation[ctx.other], r_ref, self._ko, self.orientation)
         if t.swing_velocity is not None:  # (the walk sends zero in double support)
             velocity += t.swing_velocity
         jacobian[:] = ctx.stance.foot
@@ -318,6 +319,7 @@ class TorsoStackTask(StackTask):
     ) -> None:
         self.name = name
         self.task = OrientationTask(gain, name=name)
+        self._k = _diagonal_or_none(self.task.gain)
         self.weight = as_weight_vector(f"{name}.weight", weight, 3)
         self.priority = _check_priority(priority)
 
@@ -325,8 +327,9 @@ class TorsoStackTask(StackTask):
         return self.weight
 
     def fill(self, ctx: TickContext, jacobian: np.ndarray, velocity: np.ndarray) -> None:
-        cfg = ctx.config
-        velocity[:] = self.task.world_velocity(cfg.base_rotation, ctx.targets.torso_rotation)
+        velocity[:] = _angular_command(
+            ctx.config.base_rotation, ctx.targets.torso_rotation, self._k, self.task
+        )
         jacobian[:] = ctx.stance.torso_angular
 
 
@@ -379,3 +382,17 @@ class PostureStackTask(StackTask):
 
 def _is_diagonal(m: np.ndarray) -> bool:
     return bool(np.all(m == np.diag(np.diag(m))))
+
+
+def _diagonal_or_none(m: np.ndarray) -> np.ndarray | None:
+    """-diag(K) for a diagonal gain (the sign of e = -u λ folded in), else None."""
+    return -np.diag(m) if _is_diagonal(m) else None
+
+
+def _angular_command(
+    rotation: np.ndarray, target: np.ndarray, neg_k: np.ndarray | None, task: OrientationTask
+) -> np.ndarray:
+    """:meth:`OrientationTask.world_velocity` without feed-forward, R_ref K (-u λ) [rad/s]."""
+    if neg_k is None:
+        return task.world_velocity(rotation, target)
+    return target @ (neg_k * pin.log3(target.T @ rotation))
