@@ -267,7 +267,8 @@ class QpSolver:
         native: use the solver's own API where that is much cheaper than qpsolvers: "osqp" keeps
             and updates one workspace per problem shape (warm-started), "daqp" is called directly.
             Other solvers, and every solver with ``native=False``, go through qpsolvers.
-        primal_tol: accepted constraint violation [units of the constraint, rad/s for bounds].
+        primal_tol: accepted constraint violation of the raw solution [units of the constraint];
+            for the bounds relative to 1 + |x|_inf [rad/s], before the projection onto them.
         dual_tol: accepted stationarity residual, relative to ``1 + |c|_inf``.
     """
 
@@ -403,14 +404,15 @@ class QpSolver:
     def solve(self, problem: QpProblem, slack_rows: Sequence[tuple[int, np.ndarray]] = ()) -> QpResult:
         """Solve, project onto the box, re-check; raise :class:`QpSolveError` on any failure.
 
-        Acceptance: the solver's status, then the primal residual (<= ``primal_tol``) and the dual
-        residual (<= ``dual_tol (1 + |c|_inf)``) of the raw solution. The raw solution of an
-        iterative solver (OSQP without a successful polish, proxqp) may still cross a bound by a
-        few 1e-6: it is then projected onto the box ``lower <= x <= upper``, so the returned ``x``
-        meets every bound exactly (tolerance 0); the rows of G and A are re-checked at the projected
-        point. ``slack_rows`` lists the slack variables of soft constraints as (variable index, its
-        rows of G, each with coefficient -1 on it): after the projection each slack is raised
-        just enough to cover its rows again, so soft rows hold exactly as well.
+        Acceptance: the solver's status, then the residuals of the raw solution: bounds violated
+        by at most ``primal_tol (1 + |x|_inf)`` (relative, as the solvers' own stopping rules),
+        rows of G and A by at most ``primal_tol``, stationarity <= ``dual_tol (1 + |c|_inf)``.
+        The raw solution of an iterative solver (OSQP without a successful polish, proxqp) may
+        cross a bound by a few 1e-6: it is projected onto the box ``lower <= x <= upper``, so the
+        returned ``x`` meets every bound exactly (tolerance 0), and the rows of G and A are
+        re-checked at the projected point. ``slack_rows`` lists the slack variables of soft
+        constraints as (variable index, its rows of G, each with coefficient -1 on it): after the
+        projection each slack is raised just enough to cover its rows again.
         """
         self.n_solves += 1
         n = problem.c.shape[0]
@@ -422,10 +424,17 @@ class QpSolver:
         lo, up, g_mat = problem.lower, problem.upper, problem.G
         box = _box_violation(lo, up, x)  # NaN for a non-finite x
         rows = problem.A is not None or (g_mat is not None and g_mat.shape[0] > 0)
-        pr = max(box, primal_residual(problem._replace(lower=None, upper=None), x)) if rows else box
+        pr_rows = primal_residual(problem._replace(lower=None, upper=None), x) if rows else 0.0
+        pr = max(box, pr_rows)
         dr = dual_residual(problem, x, z, y, z_box)
         dual_scale = 1.0 + float(np.abs(problem.c).max())
-        if not (pr <= self.primal_tol and dr <= self.dual_tol * dual_scale):  # also catches NaN
+        box_scale = 1.0 + float(np.abs(x).max()) if box == box else 1.0
+        # bounds: relative, like the solvers' own stopping rules (the point is projected below)
+        if not (
+            box <= self.primal_tol * box_scale
+            and pr_rows <= self.primal_tol
+            and dr <= self.dual_tol * dual_scale
+        ):  # also catches NaN
             self._fail(
                 problem,
                 f"{status}, residual check failed",
