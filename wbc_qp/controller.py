@@ -51,6 +51,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgesv as _dgesv
 
 from .configuration import Configuration, other_side, parse_support
 from .exceptions import (
@@ -571,12 +572,12 @@ class WholeBodyController:
                 self.stats.fallbacks += 1
                 qdot, label = self._fallback(j, v, w, bounds, ctx)
         elif self.method == "pinv":
-            try:
-                qdot = np.linalg.solve(j, v)
-            except np.linalg.LinAlgError as exc:
+            # LAPACK's LU solve directly (np.linalg.solve's wrapper costs more than the 12 x 12 LU)
+            _, _, qdot, info = _dgesv(j, v)
+            if info != 0:
                 raise SingularJacobianError(
-                    f"stacked task Jacobian (4.13) is singular ({exc})", j.copy(), 0.0
-                ) from exc
+                    f"stacked task Jacobian (4.13) is singular (LAPACK dgesv info {info})", j.copy(), 0.0
+                )
             label = "pinv"
         else:
             qdot = damped_velocity(j, v, p.damping, w)
