@@ -663,7 +663,12 @@ class WalkSimulation:
         self.lowpass.reset(d.subtree_com[0, :2])
         self.stabilizer_law = Stabilizer(StabilizerGains(p.k_x, p.k_y, p.k_zx, p.k_zy))
         feet = self._foot_rectangles()
-        zc = ZmpConstraint(feet) if p.zmp_constraint else None
+        # soft (slack) LIPM-ZMP constraint with a 0.1 s horizon (wbc_qp.ZmpConstraint, issue 10)
+        zc = (
+            ZmpConstraint(feet, weight=1e4, linear_weight=10.0, horizon=0.1)
+            if p.zmp_constraint
+            else None
+        )
         self.wbc = WholeBodyController(
             self.pin_model,
             velocity_limit_vector(self.pin_model),

@@ -120,3 +120,50 @@ def test_validation() -> None:
         ZmpConstraint({"left": model_feet()["left"]})
     with pytest.raises(WbcInputError, match="margin"):
         ZmpConstraint(model_feet(), margin=-0.01)
+
+
+def test_soft_zmp_constraint_slack_covers_the_predicted_zmp_and_satisfies_kkt() -> None:
+    """Soft: the slack σ is the predicted ZMP's distance outside (independent Pinocchio CoM velocity);
+    the QP with the slack meets KKT; an exact-penalty linear weight gives the hard solution."""
+    from test_wbc_qp_qp import kkt_residual
+
+    dt, horizon = 1e-3, 0.02
+    feet = model_feet()
+    params = WbcParameters(gain_time=dt, control_period=dt, solver="daqp")
+    soft = WholeBodyController(
+        MODEL,
+        velocity_limit_vector(MODEL),
+        params,
+        zmp_constraint=ZmpConstraint(feet, weight=1e3, horizon=horizon),
+    )
+    exact = ZmpConstraint(feet, weight=1e3, linear_weight=1e7, horizon=horizon)
+    hard = ZmpConstraint(feet, horizon=horizon)
+    pair = [
+        WholeBodyController(MODEL, velocity_limit_vector(MODEL), params, zmp_constraint=z)
+        for z in (exact, hard)
+    ]
+    soft.config.update(Q_HOME)
+    t = WbcTargets.hold(soft.config)
+    t.com_xy_velocity = np.array([0.3, 0.05])
+    sole = soft.config.sole("left").copy()
+    hull = ConvexHull(ZmpConstraint(feet).polygon(soft.config, "double"))
+    q, prev = Q_HOME.copy(), np.zeros(2)
+    worst_gap, max_slack, kkt = 0.0, 0.0, 0.0
+    for _ in range(100):
+        out = soft.step(q, "double", t)
+        sigma = float(soft.last_slack[0])
+        vcom = _com_velocity_pinocchio(q, out.qdot, "left")
+        com = pin.centerOfMass(MODEL, MODEL.createData(), q)
+        zmp = com[:2] - (vcom[:2] - prev) / (9.81 / com[2] * horizon)
+        prev = vcom[:2]
+        outside = float(np.max(hull.equations[:, :2] @ zmp + hull.equations[:, 2]))
+        worst_gap = max(worst_gap, abs(max(outside, 0.0) - sigma))  # σ = distance outside
+        max_slack = max(max_slack, sigma)
+        p = soft.last_problem
+        kkt = max(kkt, kkt_residual(p, soft.last_qp.x)[1] / (1.0 + np.abs(p.c).max()))
+        a, b = (c.step(q, "double", t).qdot for c in pair)
+        assert np.abs(a - b).max() <= 1e-6  # exact penalty = hard constraint
+        q = stance_fixed_configuration(MODEL, out.q_ref, "left", sole)
+    assert max_slack > 1e-3  # the soft constraint gave way (the hard one binds)
+    assert worst_gap <= 1e-6
+    assert kkt <= 1e-8

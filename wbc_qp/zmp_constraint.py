@@ -106,6 +106,11 @@ class ZmpConstraint:
         weight: None (hard constraint) or the quadratic slack weight > 0 [1/m²] (soft, see the
             module docstring).
         linear_weight: linear slack weight >= 0 [1/m] (soft only).
+        horizon: τ [s] over which the change of the commanded CoM velocity acts as the
+            acceleration, ``ẍ_c ≈ (ẋ - ẋ_prev) / τ``; None: the control period (the literal
+            one-tick difference). At 1 kHz the one-tick difference turns 1 mm/s of command change
+            into ~6 cm of ZMP, which makes the walk fall in step 2 (hard or soft); τ of the order
+            of the servo/CoM response (20-100 ms) keeps the walk (see the issue-10 report).
     """
 
     name = "zmp"
@@ -118,6 +123,7 @@ class ZmpConstraint:
         max_edges: int = 8,
         weight: float | None = None,
         linear_weight: float = 0.0,
+        horizon: float | None = None,
     ) -> None:
         for side in ("left", "right"):
             if not isinstance(feet.get(side), FootRectangle):
@@ -131,6 +137,7 @@ class ZmpConstraint:
         self._corners = {s: r.corners() for s, r in self.feet.items()}
         self.weight = None if weight is None else check_positive("weight", weight)
         self.linear_weight = check_positive("linear_weight", linear_weight, allow_zero=True)
+        self.horizon = None if horizon is None else check_positive("horizon", horizon)
         if self.weight is None and self.linear_weight:
             raise WbcInputError("linear_weight needs a weight (a soft constraint); got weight=None")
 
@@ -146,8 +153,9 @@ class ZmpConstraint:
 
     def compute(self, ctx: TickContext) -> Constraint:
         """:meth:`constraint` from the controller's tick context (the stack-constraint contract)."""
+        dt = ctx.control_period if self.horizon is None else self.horizon
         return self.constraint(
-            ctx.config, ctx.support, ctx.stance.com[0:2], ctx.previous_com_velocity, ctx.control_period
+            ctx.config, ctx.support, ctx.stance.com[0:2], ctx.previous_com_velocity, dt
         )
 
     def polygon(self, config: Configuration, support: str) -> np.ndarray:
