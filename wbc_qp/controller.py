@@ -45,6 +45,7 @@ orientations; a damping μ |qdot|² keeps straight-knee postures well posed.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -553,7 +554,7 @@ class WholeBodyController:
         ctx = self._context(targets, support, base)
         j, v = self._stack(ctx)
         self.last_jacobian = j
-        if not np.isfinite(v).all():
+        if not math.isfinite(float(v @ v)):  # NaN/inf propagate to the sum
             raise WbcInputError("targets must be finite: the task velocity (4.12) has NaN/inf entries")
         self.stats.ticks += 1
         w = self._stack_weights["double" if support == "double" else "left"]
