@@ -327,7 +327,9 @@ class QpSolver:
         if ws is None:
             ws = self._workspaces[key] = _OsqpWorkspace(n, m_g, m_a, self.osqp_settings)
         x, y_all, status, status_val, iters = ws.solve(p)
-        found = status_val == 1
+        # 1 "solved", 2 "solved inaccurate" (ill-conditioned H, e.g. straight knees): both go on to
+        # the residual checks of :meth:`solve`, which decide
+        found = status_val in (1, 2)
         z_box = y_all[:n]
         z = y_all[n : n + m_g] if m_g else None
         y = y_all[n + m_g :] if m_a else None
