@@ -30,12 +30,25 @@ from .pinv import damped_velocity, pinv_increment, pinv_velocity, pseudo_inverse
 from .qp import OsqpSettings, QpProblem, QpResult, QpSolver, available_solvers
 from .robot import RobotDescription, RobotDescriptionError, SoleFrame, load_description
 from .stabilizer import Stabilizer, StabilizerGains, StanceAnkleCompensator, ZmpLowPass, lipm_error_poles
-from .tasks import ComTask, Objective, OrientationTask, PositionTask, Task
+from .tasks import (
+    ComStackTask,
+    ComTask,
+    FootStackTask,
+    Objective,
+    OrientationTask,
+    PositionTask,
+    PostureStackTask,
+    StackTask,
+    Task,
+    TickContext,
+    TorsoStackTask,
+)
 from .zmp_constraint import FootRectangle, ZmpConstraint, convex_hull, halfplanes
 
 __all__ = [
     "BaseStateEstimator",
     "Bounds",
+    "ComStackTask",
     "ComTask",
     "Configuration",
     "Constraint",
@@ -43,11 +56,13 @@ __all__ = [
     "EstimatorInputError",
     "EstimatorParameters",
     "FootRectangle",
+    "FootStackTask",
     "JointLimits",
     "Objective",
     "OrientationTask",
     "OsqpSettings",
     "PositionTask",
+    "PostureStackTask",
     "QpProblem",
     "QpResult",
     "QpSolveError",
@@ -58,10 +73,13 @@ __all__ = [
     "SoleFrame",
     "Stabilizer",
     "StabilizerGains",
+    "StackTask",
     "StanceAnkleCompensator",
     "StanceJacobians",
     "StanceKinematics",
     "Task",
+    "TickContext",
+    "TorsoStackTask",
     "WbcInputError",
     "WbcOutput",
     "WbcParameters",

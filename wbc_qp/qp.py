@@ -23,7 +23,9 @@ and dual residual (stationarity) recomputed here; a failure raises
 
 from __future__ import annotations
 
+import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, NamedTuple
 
@@ -140,6 +142,18 @@ def primal_residual(p: QpProblem, x: np.ndarray) -> float:
     return r
 
 
+def _box_violation(lower: np.ndarray | None, upper: np.ndarray | None, x: np.ndarray) -> float:
+    """Max violation of ``lower <= x <= upper`` (NaN for a non-finite x)."""
+    r = 0.0
+    if lower is not None:
+        r = float((lower - x).max())
+    if upper is not None:
+        r = max(r, float((x - upper).max())) if r == r else r
+    if not math.isfinite(r) or not math.isfinite(float(x @ x)):
+        return float("nan")
+    return max(r, 0.0)
+
+
 def dual_residual(
     p: QpProblem, x: np.ndarray, z: np.ndarray | None, y: np.ndarray | None, z_box: np.ndarray | None
 ) -> float:
@@ -253,7 +267,8 @@ class QpSolver:
         native: use the solver's own API where that is much cheaper than qpsolvers: "osqp" keeps
             and updates one workspace per problem shape (warm-started), "daqp" is called directly.
             Other solvers, and every solver with ``native=False``, go through qpsolvers.
-        primal_tol: accepted constraint violation [units of the constraint, rad/s for bounds].
+        primal_tol: accepted constraint violation of the raw solution [units of the constraint];
+            for the bounds relative to 1 + |x|_inf [rad/s], before the projection onto them.
         dual_tol: accepted stationarity residual, relative to ``1 + |c|_inf``.
     """
 
@@ -312,7 +327,9 @@ class QpSolver:
         if ws is None:
             ws = self._workspaces[key] = _OsqpWorkspace(n, m_g, m_a, self.osqp_settings)
         x, y_all, status, status_val, iters = ws.solve(p)
-        found = status_val == 1
+        # 1 "solved", 2 "solved inaccurate" (ill-conditioned H, e.g. straight knees): both go on to
+        # the residual checks of :meth:`solve`, which decide
+        found = status_val in (1, 2)
         z_box = y_all[:n]
         z = y_all[n : n + m_g] if m_g else None
         y = y_all[n + m_g :] if m_a else None
@@ -386,8 +403,19 @@ class QpSolver:
             iters = int(info.iter)
         return x, found, "found" if found else "not found", iters, z, y, z_box
 
-    def solve(self, problem: QpProblem) -> QpResult:
-        """Solve and check; raise :class:`QpSolveError` on any failure."""
+    def solve(self, problem: QpProblem, slack_rows: Sequence[tuple[int, np.ndarray]] = ()) -> QpResult:
+        """Solve, project onto the box, re-check; raise :class:`QpSolveError` on any failure.
+
+        Acceptance: the solver's status, then the residuals of the raw solution: bounds violated
+        by at most ``primal_tol (1 + |x|_inf)`` (relative, as the solvers' own stopping rules),
+        rows of G and A by at most ``primal_tol``, stationarity <= ``dual_tol (1 + |c|_inf)``.
+        The raw solution of an iterative solver (OSQP without a successful polish, proxqp) may
+        cross a bound by a few 1e-6: it is projected onto the box ``lower <= x <= upper``, so the
+        returned ``x`` meets every bound exactly (tolerance 0), and the rows of G and A are
+        re-checked at the projected point. ``slack_rows`` lists the slack variables of soft
+        constraints as (variable index, its rows of G, each with coefficient -1 on it): after the
+        projection each slack is raised just enough to cover its rows again.
+        """
         self.n_solves += 1
         n = problem.c.shape[0]
         m_g = 0 if problem.G is None else problem.G.shape[0]
@@ -395,10 +423,20 @@ class QpSolver:
         x, found, status, iters, z, y, z_box = self._backend(problem, n, m_g, m_a)
         if not found or x is None:
             self._fail(problem, status, {"iterations": iters})
-        pr = primal_residual(problem, x)
+        lo, up, g_mat = problem.lower, problem.upper, problem.G
+        box = _box_violation(lo, up, x)  # NaN for a non-finite x
+        rows = problem.A is not None or (g_mat is not None and g_mat.shape[0] > 0)
+        pr_rows = primal_residual(problem._replace(lower=None, upper=None), x) if rows else 0.0
+        pr = max(box, pr_rows)
         dr = dual_residual(problem, x, z, y, z_box)
         dual_scale = 1.0 + float(np.abs(problem.c).max())
-        if not (pr <= self.primal_tol and dr <= self.dual_tol * dual_scale):  # also catches NaN
+        box_scale = 1.0 + float(np.abs(x).max()) if box == box else 1.0
+        # bounds: relative, like the solvers' own stopping rules (the point is projected below)
+        if not (
+            box <= self.primal_tol * box_scale
+            and pr_rows <= self.primal_tol
+            and dr <= self.dual_tol * dual_scale
+        ):  # also catches NaN
             self._fail(
                 problem,
                 f"{status}, residual check failed",
@@ -409,8 +447,30 @@ class QpSolver:
                     "dual_scale": dual_scale,
                 },
             )
-        if not (self.native and self.solver == "daqp"):  # daqp returns fresh arrays
-            x = np.array(x, copy=True)
+        x = np.array(x, dtype=float, copy=True)
+        if box > 0.0:  # project onto the box, re-cover the soft rows, re-check the rest
+            if lo is not None:
+                np.maximum(x, lo, out=x)
+            if up is not None:
+                np.minimum(x, up, out=x)
+            if slack_rows and g_mat is not None:
+                gx = g_mat @ x - problem.h
+                for var, idx in slack_rows:
+                    over = float(gx[idx].max())
+                    if over > 0.0:
+                        x[var] += over
+                        if up is not None and x[var] > up[var]:
+                            x[var] = up[var]
+            if rows:
+                pr = primal_residual(problem, x)
+                if not pr <= self.primal_tol:
+                    self._fail(
+                        problem,
+                        f"{status}, residual check failed after the projection onto the bounds",
+                        {"iterations": iters, "primal_residual": pr},
+                    )
+            else:
+                pr = 0.0
         self._last_x = x
         return QpResult(x, self.name, status, iters, pr, dr, z, y, z_box)
 

@@ -101,7 +101,11 @@ class WalkingController:
         self._corners_local = np.stack([robot.foot_corners(s) for s in SIDES])  # (2, 4, 3)
         self.lowpass = ZmpLowPass(p.zmp_cutoff, p.control_rate)
         self.stabilizer_law = Stabilizer(StabilizerGains(p.k_x, p.k_y, p.k_zx, p.k_zy))
-        zc = ZmpConstraint(robot.feet) if p.zmp_constraint else None
+        zc = (
+            ZmpConstraint(robot.feet, weight=1e4, linear_weight=10.0, horizon=0.1)
+            if p.zmp_constraint
+            else None
+        )
         self.wbc = WholeBodyController(
             m,
             robot.velocity_limits,
