@@ -19,9 +19,6 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: Top-level modules each package must not import.
 FORBIDDEN = {"lipm_opt": {"wbc_qp", "sim", "mujoco"}, "wbc_qp": {"sim", "mujoco"}}
-#: Benchmark scripts may load the bundled robot through ``sim`` inside their functions (the
-#: model file ships with ``sim``); importing them still loads neither (the dynamic test).
-SCRIPT_EXCEPTIONS = {"wbc_qp/bench.py": {"sim"}}
 
 
 def _imports(path: Path) -> set[str]:
@@ -42,7 +39,7 @@ def test_static_imports_respect_the_layering(package: str) -> None:
     bad = {}
     for f in files:
         name = str(f.relative_to(ROOT).as_posix())
-        found = _imports(f) & FORBIDDEN[package] - SCRIPT_EXCEPTIONS.get(name, set())
+        found = _imports(f) & FORBIDDEN[package]
         if found:
             bad[name] = sorted(found)
     assert bad == {}

@@ -32,6 +32,7 @@ QP/osqp <= 120 µs, each with a per-tick tracking error <= 1e-6 m.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import platform
@@ -49,6 +50,7 @@ import pinocchio as pin
 from .configuration import stance_fixed_configuration
 from .controller import WbcParameters, WbcTargets, WholeBodyController
 from .qp import available_solvers
+from .robot import load_description
 
 DT = 1e-3
 TARGETS_US = {"pinv": 40.0, "qp/daqp": 60.0, "qp/osqp": 120.0}
@@ -57,15 +59,21 @@ TARGETS_US = {"pinv": 40.0, "qp/daqp": 60.0, "qp/osqp": 120.0}
 MAX_TICKS = 1_000_000
 
 
-def load_model() -> tuple[pin.Model, np.ndarray, np.ndarray]:
-    """The bundled model (through ``sim``), its velocity limits and the home configuration."""
-    from sim.robot import load_mujoco, load_pinocchio, velocity_limit_vector
-    from sim.state import StateMap
+def bundled_description_path() -> Path:
+    """The bundled legs' description file (``sim/robots/legs.toml``), located without importing
+    ``sim`` (``find_spec`` of a top-level package runs none of its code)."""
+    spec = importlib.util.find_spec("sim")
+    if spec is None or not spec.submodule_search_locations:
+        raise FileNotFoundError("the bundled robot description (package sim) is not installed")
+    return Path(next(iter(spec.submodule_search_locations))) / "robots" / "legs.toml"
 
-    model = load_pinocchio()
-    mj = load_mujoco()
-    q_home = StateMap(mj, model).q_to_pinocchio(mj.key("home").qpos)
-    return model, velocity_limit_vector(model), q_home
+
+def load_model() -> tuple[pin.Model, np.ndarray, np.ndarray]:
+    """The bundled model (from its robot description), its velocity limits and home posture."""
+    desc = load_description(bundled_description_path())
+    model = desc.build_pinocchio()
+    names = [model.names[j] for j in range(2, model.njoints)]
+    return model, np.array([desc.velocity_limits[n] for n in names]), desc.home_configuration(model)
 
 
 Scenario = Callable[[int, WbcTargets, dict[str, np.ndarray]], None]
