@@ -46,7 +46,7 @@ class MujocoPlant:
         self,
         model: mujoco.MjModel,
         pin_model: pin.Model,
-        base_body: str = "base",
+        base_body: str,
         sensors: FootSensorParams | None = None,
         imu: ImuNoise | None = None,
     ) -> None:

@@ -217,7 +217,7 @@ class PushSimulation:
         self.push = push
         self.walk = WalkSimulation(params, model)
         m = self.walk.model
-        self.base_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
+        self.base_id = self.walk.plant.base_id
         self.dt = float(m.opt.timestep)
         #: Physics steps the force is applied for (the duration rounded to whole steps).
         self.n_push = round(push.duration / self.dt)

@@ -94,9 +94,7 @@ from sim.imu import ImuNoise
 from sim.monitor import FallCause, FallMonitor
 from sim.plant import MujocoPlant
 from sim.recorder import WalkRecorder
-from sim.robot import load_mujoco, load_pinocchio, velocity_limit_vector
 from sim.sensors import FootSensorParams
-from wbc_qp import FootRectangle
 from wbc_qp.walking import (
     MAX_TURN_PER_STEP,
     PHASE_NAMES,
@@ -145,7 +143,8 @@ class WalkParameters(WalkingParameters):
         ``imu_orientation_noise`` [rad] (random rotation per reading), ``imu_gyro_noise``
         [rad/s] and a constant ``imu_gyro_bias`` (3,) [rad/s] (:class:`sim.imu.ImuNoise`, seeded
         by ``seed``), which matter with ``base_state="estimated"``;
-        ``fall_base_height`` [m]; ``zmp_grace_time`` [s]; ``log_rate`` [Hz] of the recorded series.
+        ``fall_base_height`` [m] (None: 2/3 of the robot's base height at home, to the mm);
+        ``zmp_grace_time`` [s]; ``log_rate`` [Hz] of the recorded series.
     Robot
         ``robot``: ``"legs"`` (the bundled model) or another name of :func:`sim.robots.get_robot`
         / the path of a user's description file; :func:`walk_parameters` gives a robot's
@@ -160,7 +159,7 @@ class WalkParameters(WalkingParameters):
     imu_gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
     seed: int = 0
     robot: str = "legs"
-    fall_base_height: float = 0.5
+    fall_base_height: float | None = None
     zmp_grace_time: float = 0.2
     log_rate: float = 100.0
 
@@ -176,7 +175,8 @@ class WalkParameters(WalkingParameters):
         for i, value in enumerate(b):
             check_number(f"imu_gyro_bias[{i}]", value, -0.1, 0.1, "rad/s")
         object.__setattr__(self, "imu_gyro_bias", tuple(float(x) for x in b))
-        check_number("fall_base_height", self.fall_base_height, 0.0, 3.0, "m", open_low=True)
+        if self.fall_base_height is not None:
+            check_number("fall_base_height", self.fall_base_height, 0.0, 3.0, "m", open_low=True)
         if not isinstance(self.robot, str) or not self.robot:
             raise WalkParameterError(
                 f"robot must be a robot name or a description path, got {self.robot!r}"
@@ -315,21 +315,19 @@ def _jsonable(x: Any) -> Any:
 
 
 # --------------------------------------------------------------------------------- simulation
-def bundled_robot(model: mujoco.MjModel, plant: MujocoPlant) -> WalkingRobot:
-    """The :class:`~wbc_qp.walking.WalkingRobot` of the bundled legs (foot boxes of the MJCF)."""
-    pin_model = plant.pin_model
-    feet = {}
-    for s, g in zip(SIDES, plant.foot_geom, strict=True):
-        pos, size = model.geom_pos[g], model.geom_size[g]
-        feet[s] = FootRectangle(pos[0] - size[0], pos[0] + size[0], pos[1] - size[1], pos[1] + size[1])
+def walking_robot(desc: Any, pin_model: Any, plant: MujocoPlant) -> WalkingRobot:
+    """The :class:`~wbc_qp.walking.WalkingRobot` of a robot description: its sole frames, foot
+    rectangles and base frame, the plant's servo stiffness, the description's velocity limits
+    (Pinocchio's joint order) and the turn limit from its hip-yaw range."""
+    names = [pin_model.names[j] for j in range(2, pin_model.njoints)]
     return WalkingRobot(
         model=pin_model,
-        sole_frames={"left": "left_sole", "right": "right_sole"},
-        feet=feet,
-        base_frame="base",
+        sole_frames=desc.pin_sole_frames,
+        feet=dict(desc.feet),
+        base_frame=desc.base_frame,
         servo_kp=plant.servo_kp(),
-        velocity_limits=velocity_limit_vector(pin_model),
-        max_turn_per_step=MAX_TURN_PER_STEP,
+        velocity_limits=np.array([desc.velocity_limits[n] for n in names]),
+        max_turn_per_step=_turn_limit(desc),
     )
 
 
@@ -347,19 +345,11 @@ class _VideoHook:
 
 
 def walk_parameters(robot: str = "legs", **overrides: Any) -> WalkParameters:
-    """A robot's default walk: its description's ``[walk]`` values, ``step_width`` = the sole
-    spacing at home [m], ``fall_base_height`` = 2/3 of the home base height [m], then
-    ``overrides``. ``"legs"`` gives :class:`WalkParameters`' own defaults."""
-    if robot == "legs":
-        return WalkParameters(**overrides)
+    """A robot's default walk: its description's ``[walk]`` values, then ``overrides`` (the step
+    width and the fall height default to the robot's sole spacing and 2/3 of its base height)."""
     from sim.robots import get_robot
 
-    desc = get_robot(robot)
-    kw: dict[str, Any] = {
-        "step_width": round(desc.sole_spacing, 4),
-        "fall_base_height": round(2.0 / 3.0 * desc.base_height, 4),
-    }
-    kw.update(desc.walk)
+    kw: dict[str, Any] = dict(get_robot(robot).walk)
     kw.update(overrides)
     return WalkParameters(robot=robot, **kw)
 
@@ -390,32 +380,22 @@ class WalkSimulation:
             force_noise_std=p.ft_force_noise, torque_noise_std=p.ft_torque_noise, seed=p.seed
         )
         imu = ImuNoise(p.imu_orientation_noise, p.imu_gyro_noise, p.imu_gyro_bias, p.seed)
-        if p.robot == "legs":
-            m = model if model is not None else load_mujoco()
-            self.plant = MujocoPlant(m, load_pinocchio(), "base", sensors, imu)
-            self.robot = bundled_robot(m, self.plant)
-        else:
-            from sim.robots import get_robot
-            from sim.robots.mujoco_model import build_mujoco
+        from sim.robots import get_robot
+        from sim.robots.mujoco_model import build_mujoco
 
-            desc = get_robot(p.robot)
-            pm = desc.build_pinocchio()
-            m = model if model is not None else build_mujoco(desc, pm)
-            self.plant = MujocoPlant(m, pm, desc.base_frame, sensors, imu)
-            names = [pm.names[j] for j in range(2, pm.njoints)]
-            self.robot = WalkingRobot(
-                model=pm,
-                sole_frames=desc.pin_sole_frames,
-                feet=dict(desc.feet),
-                base_frame=desc.base_frame,
-                servo_kp=self.plant.servo_kp(),
-                velocity_limits=np.array([desc.velocity_limits[n] for n in names]),
-                max_turn_per_step=_turn_limit(desc),
-            )
+        #: The robot's description (``params.robot``: a registered name or a file).
+        self.description = desc = get_robot(p.robot)
+        pm = desc.build_pinocchio()
+        m = model if model is not None else build_mujoco(desc, pm)
+        self.plant = MujocoPlant(m, pm, desc.base_frame, sensors, imu)
+        self.robot = walking_robot(desc, pm, self.plant)
         self.controller = WalkingController(self.robot, p, self.plant.measure(noise=False))
-        self.monitor = FallMonitor(
-            self.plant, p.fall_base_height, p.zmp_grace_time, round(p.control_rate / 200.0)
-        )
+        fall = p.fall_base_height
+        if fall is None:
+            fall = round(2.0 / 3.0 * self.plant.base_height(), 3)
+        #: Base height [m] below which the walk has fallen.
+        self.fall_base_height = fall
+        self.monitor = FallMonitor(self.plant, fall, p.zmp_grace_time, round(p.control_rate / 200.0))
         log_every = max(1, round(p.control_rate / p.log_rate))
         self.recorder = WalkRecorder(self.plant, log_every, self._expected_ticks())
         self.episode = Episode(
@@ -657,7 +637,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     p.add_argument(
         "--step-width", type=number_arg(float, "--step-width"), default=d.step_width, metavar="DY",
-        help="lateral ZMP shift |Δy| [m] (0.15, the hip spacing)",
+        help="lateral ZMP shift |Δy| [m] (default: the robot's sole spacing)",
     )  # fmt: skip
     p.add_argument(
         "--swing-height", type=number_arg(float, "--swing-height"), default=d.swing_height,

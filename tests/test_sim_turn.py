@@ -87,7 +87,7 @@ def test_every_step_is_taken_in_the_stance_heading(turning_walk) -> None:
         lat = rel @ [-math.sin(psi), math.cos(psi)]
         p = sim.params
         assert fwd == pytest.approx(p.single_support_length + p.step_length, abs=0.02)
-        assert abs(lat) == pytest.approx(p.step_width, abs=0.02)
+        assert abs(lat) == pytest.approx(sim.controller.step_width, abs=0.02)
         assert np.sign(lat) == (-1.0 if r["stance"] == "left" else 1.0)
         assert r["landing_yaw"] == pytest.approx((k + 1) * TURN, abs=1e-12)
 

@@ -87,7 +87,7 @@ def test_short_walk_completes_and_stops(short_walk: tuple[WalkSimulation, object
     adv = np.diff(st[:, 0])
     p = sim.params
     assert np.allclose(adv, p.single_support_length + p.step_length, atol=0.02), adv
-    assert np.allclose(np.abs(np.diff(st[:, 1])), p.step_width, atol=0.02)
+    assert np.allclose(np.abs(np.diff(st[:, 1])), sim.controller.step_width, atol=0.02)
     # The stop: both feet on the floor (MuJoCo contacts), CoM at rest midway (MuJoCo subtree).
     assert _floor_contacts(sim) == {"left_foot", "right_foot"}
     mujoco.mj_subtreeVel(sim.model, sim.data)

@@ -22,7 +22,9 @@ def test_talos_walk_parameters_come_from_its_description(talos_walk) -> None:  #
     sim, _ = talos_walk
     p = sim.params
     assert p.robot == "talos" and p.step_length == 0.15 and p.k_x == 200.0  # its [walk] table
-    assert abs(p.step_width - 0.170) < 2e-3  # the sole spacing at half_sitting
+    assert p.step_width is None and p.fall_base_height is None  # left to the robot:
+    assert abs(sim.controller.step_width - 0.170) < 2e-3  # the sole spacing at half_sitting
+    assert abs(sim.fall_base_height - 2.0 / 3.0 * 1.019) < 2e-3  # 2/3 of the home base height
     assert abs(sim.controller.z_home - 0.877) < 1e-3  # CoM height of the reduced model
 
 

@@ -255,19 +255,21 @@ def run_pink(
     from .configuration import Configuration
     from .jacobians import StanceKinematics
 
+    desc = load_description(bundled_description_path())
+    base, soles = desc.base_frame, desc.pin_sole_frames
     m = model.copy()
     m.velocityLimit[6:] = vel
     data = m.createData()
     conf = pink.Configuration(m, data, q_home.copy())
     com_task = ComTask(cost=1.0, gain=75.0 * DT)
-    torso = FrameTask("base", position_cost=0.0, orientation_cost=1.0, gain=55.0 * DT)
+    torso = FrameTask(base, position_cost=0.0, orientation_cost=1.0, gain=55.0 * DT)
     feet = [
-        FrameTask(f"{s}_sole", position_cost=1.0, orientation_cost=1.0, gain=140.0 * DT)
+        FrameTask(soles[s], position_cost=1.0, orientation_cost=1.0, gain=140.0 * DT)
         for s in ("left", "right")
     ]
-    torso.set_target(conf.get_transform_frame_to_world("base"))
+    torso.set_target(conf.get_transform_frame_to_world(base))
     for f, s in zip(feet, ("left", "right"), strict=True):
-        f.set_target(conf.get_transform_frame_to_world(f"{s}_sole"))
+        f.set_target(conf.get_transform_frame_to_world(soles[s]))
     ours = Configuration(m, q=q_home)
     kin = StanceKinematics(ours)
     c0 = ours.com.copy()

@@ -512,7 +512,7 @@ class RobotDescription:
         left = data.oMf[model.getFrameId(frames["left"])].translation.copy()
         right = data.oMf[model.getFrameId(frames["right"])].translation.copy()
         base = data.oMf[model.getFrameId(self.base_frame)].translation.copy()
-        return {"q": q, "com": com, "left": left, "right": right, "base": base}
+        return {"q": q, "com": com, "left": left, "right": right, "base_position": base}
 
     @property
     def com_height(self) -> float:
@@ -528,7 +528,7 @@ class RobotDescription:
     @property
     def base_height(self) -> float:
         """Height of the base frame's origin above the soles at home [m]."""
-        return float(self._home_kinematics["base"][2])
+        return float(self._home_kinematics["base_position"][2])
 
     @property
     def mass(self) -> float:

@@ -139,8 +139,13 @@ class WalkingController:
         self.z_ref = self.z_home
         self.z_walk = self.z_home + p.com_height_offset
         self.omega = math.sqrt(_GRAVITY / self.z_walk)
-        self.walk_gait = p.gait(self.z_walk)
-        self.stop_gait = p.gait(self.z_walk, p.stop_policy)
+        #: Lateral distance of the soles in the home posture [m] (the default step width).
+        self.sole_spacing = self._sole_spacing()
+        w = p.step_width if p.step_width is not None else round(self.sole_spacing, 4)
+        #: The step width Δy of the walk [m].
+        self.step_width = w
+        self.walk_gait = p.gait(self.z_walk, step_width=w)
+        self.stop_gait = p.gait(self.z_walk, p.stop_policy, step_width=w)
         cfg = self.wbc.config.update(q)
         self.targets = WbcTargets.hold(cfg)
         self.targets.torso_rotation = np.eye(3)
@@ -217,6 +222,14 @@ class WalkingController:
             pin.updateFramePlacement(m, d, fid)
         return d.com[0], d.vcom[0]
 
+    def _sole_spacing(self) -> float:
+        """|lateral distance| [m] of the soles in the frame of their mean heading."""
+        left, right = self._sole(0), self._sole(1)
+        fwd = left.rotation[:2, 0] + right.rotation[:2, 0]
+        fwd /= np.linalg.norm(fwd)
+        d = left.translation[:2] - right.translation[:2]
+        return abs(float(-fwd[1] * d[0] + fwd[0] * d[1]))
+
     def _sole(self, i: int) -> pin.SE3:
         return self._data.oMf[self._sole_id[i]]
 
@@ -287,7 +300,7 @@ class WalkingController:
         swing_xyz = self._sole(1 - i).translation.copy()
         # The first step's thesis design (its x_u target depends on the stance foot only).
         dry = plan_step(
-            p.gait(self.z_walk, "thesis"),
+            p.gait(self.z_walk, "thesis", step_width=self.step_width),
             com[:2],
             (0.0, 0.0),
             stance_xy,

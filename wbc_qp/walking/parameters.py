@@ -54,8 +54,9 @@ class WalkingParameters:
     Gait
         ``steps`` walking steps (>= 0) then a stop step; ``period`` T [s]; ``double_support_ratio``
         r; ``single_support_length`` d_ss [m]; ``step_length`` desired Δx, the double-support ZMP
-        shift [m] (the foot advances d_ss + Δx per step); ``step_width`` desired |Δy| [m] (near the
-        hip spacing, 0.15 m here); ``swing_height`` h_sw [m] (table 4.4); ``first_stance`` side;
+        shift [m] (the foot advances d_ss + Δx per step); ``step_width`` desired |Δy| [m] (None: the
+        robot's sole spacing at home, to 0.1 mm; keep Δy near the hip spacing, WALKING_NOTES 4);
+        ``swing_height`` h_sw [m] (table 4.4); ``first_stance`` side;
         ``velocity_policy`` ``"thesis"`` (4.15, offsets derived from the desired step) or
         ``"measured"``; ``n_preview`` planned steps; ``step_length_bounds``,
         ``step_width_bounds`` optional (lower, upper) reach bounds on Δx, |Δy| [m] (the planner
@@ -108,7 +109,7 @@ class WalkingParameters:
     double_support_ratio: float = 0.1
     single_support_length: float = 0.05
     step_length: float = 0.2
-    step_width: float = 0.15
+    step_width: float | None = None
     swing_height: float = 0.05
     first_stance: str = "left"
     velocity_policy: str = "thesis"
@@ -166,7 +167,8 @@ class WalkingParameters:
         check_number("double_support_ratio", self.double_support_ratio, 0.0, 0.9, open_low=True)
         check_number("single_support_length", self.single_support_length, -0.1, 0.15, "m")
         check_number("step_length", self.step_length, -0.3, 0.6, "m")
-        check_number("step_width", self.step_width, 0.0, 0.4, "m")
+        if self.step_width is not None:
+            check_number("step_width", self.step_width, 0.0, 0.4, "m")
         check_number("swing_height", self.swing_height, 0.0, 0.2, "m", open_low=True)
         check_number("turn_per_step", self.turn_per_step, -MAX_TURN_PER_STEP, MAX_TURN_PER_STEP, "rad")
         if self.turn_per_step != 0.0 and not self.replan:
@@ -238,8 +240,14 @@ class WalkingParameters:
         except ValueError as exc:  # e.g. gain_time: K δt < 2 for every WBC gain K
             raise WalkingParameterError(str(exc)) from exc
 
-    def gait(self, com_height: float, policy: str | None = None) -> GaitParameters:
-        """The planner's gait for a LIPM of height ``com_height`` [m] (landing on z = 0)."""
+    def gait(
+        self, com_height: float, policy: str | None = None, step_width: float | None = None
+    ) -> GaitParameters:
+        """The planner's gait for a LIPM of height ``com_height`` [m] (landing on z = 0);
+        ``step_width`` [m] is used when the parameters leave it to the robot (None)."""
+        width = self.step_width if self.step_width is not None else step_width
+        if width is None:
+            raise WalkingParameterError("step_width must be given (here or by the robot) [m]")
         return GaitParameters(
             period=self.period,
             double_support_ratio=self.double_support_ratio,
@@ -248,7 +256,7 @@ class WalkingParameters:
             n_preview=self.n_preview,
             com_height=com_height,
             step_length=self.step_length,
-            step_width=self.step_width,
+            step_width=width,
             velocity_policy=policy or self.velocity_policy,
             landing_height=0.0,
             step_length_bounds=self.step_length_bounds,
