@@ -27,6 +27,10 @@ SIDES = ("left", "right")
 MAX_TURN_PER_STEP = math.radians(20.0)
 
 
+#: The planner's defaults: the gait fields below take theirs from it (one owner of each value).
+_GAIT = GaitParameters()
+
+
 class WalkingParameterError(ValueError):
     """A walk parameter is out of its allowed range; the message names it and the range."""
 
@@ -105,15 +109,17 @@ class WalkingParameters:
     """
 
     steps: int = 10
-    period: float = 1.0
-    double_support_ratio: float = 0.1
-    single_support_length: float = 0.05
-    step_length: float = 0.2
+    period: float = _GAIT.period
+    double_support_ratio: float = _GAIT.double_support_ratio
+    single_support_length: float = _GAIT.single_support_length
+    step_length: float = _GAIT.step_length
     step_width: float | None = None
-    swing_height: float = 0.05
+    swing_height: float = _GAIT.swing_height
     first_stance: str = "left"
+    #: The walk plans the desired step (4.15 with derived offsets) by default; the planner's own
+    #: default, "measured", needs reach bounds to walk (sim.scenarios, measured_policy).
     velocity_policy: str = "thesis"
-    n_preview: int = 3
+    n_preview: int = _GAIT.n_preview
     turn_per_step: float = 0.0
     base_state: str = "truth"
     step_length_bounds: tuple[float, float] | None = None
