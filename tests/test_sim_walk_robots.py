@@ -21,7 +21,7 @@ def talos_walk() -> tuple[WalkSimulation, object]:
 def test_talos_walk_parameters_come_from_its_description(talos_walk) -> None:  # type: ignore[no-untyped-def]
     sim, _ = talos_walk
     p = sim.params
-    assert p.robot == "talos" and p.step_length == 0.15 and p.k_x == 200.0  # its [walk] table
+    assert p.robot == "talos" and p.step_length == 0.15 and p.k_x == 250.0  # its [walk] table
     assert p.step_width is None and p.fall_base_height is None  # left to the robot:
     assert abs(sim.controller.step_width - 0.170) < 2e-3  # the sole spacing at half_sitting
     assert abs(sim.fall_base_height - 2.0 / 3.0 * 1.019) < 2e-3  # 2/3 of the home base height
