@@ -382,3 +382,43 @@ def test_walk_drift_noisy_imu(walk_errors: dict[str, dict[str, float]]) -> None:
     assert raw["vel_rms_mm_s"] < 20.0 and est["vel_rms_mm_s"] < 12.0
     assert est["vel_rms_mm_s"] < 0.8 * raw["vel_rms_mm_s"]
     assert est["bias_err"] < 3e-3 and kin["bias_err"] < 3e-3
+
+
+def test_ground_height_places_each_new_anchor_on_the_level_ground() -> None:
+    """With ``ground_height`` a sole anchored at a change of support lies on the ground (its
+    height and tilt removed, x, y and yaw kept), where the plain estimate anchors it at its
+    forward-kinematics height (Pinocchio), and the base estimate comes down with it."""
+    import pinocchio as pin
+
+    from sim.robot import load_pinocchio
+
+    model = load_pinocchio()
+    q0 = np.array(model.referenceConfigurations["home"])
+    soles = {"left": "left_sole", "right": "right_sole"}
+    q1 = q0.copy()
+    knee = model.joints[model.getJointId("right_knee")].idx_q
+    q1[knee] += 0.05  # the right sole rises and tilts in the base frame
+    out = {}
+    for ground in (None, 0.0):
+        est = BaseStateEstimator(model, soles, EstimatorParameters(ground_height=ground))
+        est.reset(q0)
+        est.update(0.001, q0[7:], np.zeros(12), np.array([1.0, 0, 0, 0]), np.zeros(3), "left")
+        s = est.update(0.002, q1[7:], np.zeros(12), np.array([1.0, 0, 0, 0]), np.zeros(3), "right")
+        # The switch itself does not jump the estimate; the next tick stands on the new anchor.
+        nxt = est.update(0.003, q1[7:], np.zeros(12), np.array([1.0, 0, 0, 0]), np.zeros(3), "right")
+        assert abs(s.q[2] - q0[2]) < 1e-12
+        out[ground] = nxt
+    plain, level = out[None], out[0.0]
+    anchor = level.anchors["right"]
+    assert abs(anchor.translation[2]) < 1e-12
+    assert np.allclose(anchor.rotation[:, 2], [0.0, 0.0, 1.0], atol=1e-12)  # no roll / pitch
+    np.testing.assert_allclose(
+        anchor.translation[:2], plain.anchors["right"].translation[:2], atol=1e-12
+    )
+    # Reference: the right sole's height in the plain estimate, by forward kinematics.
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, plain.q)
+    height = data.oMf[model.getFrameId("right_sole")].translation[2]
+    assert height > 1e-3  # the plain anchor is off the ground by that much
+    assert abs(plain.anchors["right"].translation[2] - height) < 1e-9
+    assert level.q[2] < plain.q[2] - 0.5 * height  # the base estimate came down with the sole

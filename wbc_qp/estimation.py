@@ -95,6 +95,11 @@ class EstimatorParameters:
         gyro_bias_time_constant: τ_b [s] of that low-pass, in (0, 1000].
         quaternion_tolerance: accepted deviation of the IMU quaternion's norm from 1 [-], in
             (0, 0.1]; a quaternion within it is normalised, outside it raises.
+        ground_height: None (default: a foot is anchored where the estimate puts it), or the
+            height [m] of a known flat, level ground: each newly anchored sole is placed on it
+            (height set, roll and pitch removed, its x, y and yaw kept), which removes the
+            vertical drift of leg odometry on compliant contact (about 0.35 mm per step on the
+            bundled robot in MuJoCo) but is wrong on unknown terrain.
 
     The defaults were chosen on the bundled robot's MuJoCo walk (exact IMU, 6 steps): in double
     support ``"previous"`` ends 2.9 mm off with a 3.1 mm/s velocity RMS error, ``"average"``
@@ -111,11 +116,14 @@ class EstimatorParameters:
     gyro_bias_estimation: bool = False
     gyro_bias_time_constant: float = 2.0
     quaternion_tolerance: float = 1e-3
+    ground_height: float | None = None
 
     def __post_init__(self) -> None:
         _in_range("velocity_time_constant", self.velocity_time_constant, 0.0, 10.0, "s", True)
         _in_range("gyro_bias_time_constant", self.gyro_bias_time_constant, 0.0, 1000.0, "s", False)
         _in_range("quaternion_tolerance", self.quaternion_tolerance, 0.0, 0.1, "-", False)
+        if self.ground_height is not None:
+            _in_range("ground_height", self.ground_height, -100.0, 100.0, "m", True)
         for name, allowed in (
             ("yaw_source", ("imu", "kinematic")),
             ("angular_velocity_source", ("gyro", "kinematic")),
@@ -325,7 +333,7 @@ class BaseStateEstimator:
         if feet != self._feet:
             o_m_b = pin.SE3(rot, pos)
             for side in feet:
-                self._anchors[side] = o_m_b * local[side]
+                self._anchors[side] = self._on_ground(o_m_b * local[side])
             self._feet = feet
         if stance != "double":
             self._last_single = stance
@@ -375,6 +383,17 @@ class BaseStateEstimator:
         return EstimatedState(q, v, self._anchors[ref].copy(), anchors, self._bias.copy())
 
     # ------------------------------------------------------------------ helpers
+    def _on_ground(self, anchor: pin.SE3) -> pin.SE3:
+        """``anchor`` placed on the known level ground (``params.ground_height``), if any."""
+        h = self.params.ground_height
+        if h is None:
+            return anchor
+        r = anchor.rotation
+        yaw = math.atan2(r[1, 0], r[0, 0])
+        t = anchor.translation.copy()
+        t[2] = h
+        return pin.SE3(_rot_z(yaw), t)
+
     def _vector(self, name: str, value: np.ndarray, size: int) -> np.ndarray:
         arr = value if type(value) is np.ndarray and value.dtype == np.float64 else None
         if arr is None:

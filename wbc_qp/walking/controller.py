@@ -125,9 +125,13 @@ class WalkingController:
         self._wrench = np.zeros(6)
         self._estimator: Any = None
         if p.base_state == "estimated":
-            from ..estimation import BaseStateEstimator
+            from ..estimation import BaseStateEstimator, EstimatorParameters
 
-            self._estimator = BaseStateEstimator(m, dict(robot.sole_frames))
+            self._estimator = BaseStateEstimator(
+                m,
+                dict(robot.sole_frames),
+                EstimatorParameters(angular_velocity_source=p.base_angular_velocity, ground_height=0.0),
+            )
 
         # Initial state: the home posture, both feet down.
         self._ds_base = p.first_stance

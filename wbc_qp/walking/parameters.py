@@ -102,7 +102,10 @@ class WalkingParameters:
     Base state
         ``base_state`` ``"truth"`` (the plant's base pose and velocity, as a simulator gives them)
         or ``"estimated"`` (:class:`wbc_qp.walking.BaseStateEstimator`: IMU orientation and
-        stance-leg odometry, what a real robot has).
+        stance-leg odometry, what a real robot has; each landed sole is placed on the level
+        ground z = 0 that the walk assumes); ``base_angular_velocity`` of the estimate:
+        ``"gyro"`` or ``"kinematic"`` (from the stance sole's joint velocities: no gyro noise,
+        but the soles' rocking on compliant contact).
 
     The plant's settings (sensor noise, fall thresholds, recording) are not here: they belong to
     the simulation (:class:`sim.walk.WalkParameters` extends this class with them).
@@ -122,6 +125,7 @@ class WalkingParameters:
     n_preview: int = _GAIT.n_preview
     turn_per_step: float = 0.0
     base_state: str = "truth"
+    base_angular_velocity: str = "gyro"
     step_length_bounds: tuple[float, float] | None = None
     step_width_bounds: tuple[float, float] | None = None
     controller: str = "qp"
@@ -215,6 +219,7 @@ class WalkingParameters:
             ("controller", ("qp", "pinv")),
             ("load_feedforward", ("lipm", "gravity", "none")),
             ("base_state", ("truth", "estimated")),
+            ("base_angular_velocity", ("gyro", "kinematic")),
         ):
             if getattr(self, name) not in allowed:
                 raise WalkingParameterError(
