@@ -24,6 +24,7 @@ from .errors import (
     NoRootError,
     PlanningError,
 )
+from .feedback import FeedbackPlan, Replanner, SpeedProfile, SteppingLimits, period_for_speed
 from .lipm import Lipm
 from .period import PeriodSolution, solve_period
 from .replan import GaitParameters, HeadingPlan, StepPlan, plan_in_heading, plan_step, plan_stop
@@ -36,6 +37,7 @@ __all__ = [
     "Case2Model",
     "ConstrainedSolution",
     "ConstrainedSolveError",
+    "FeedbackPlan",
     "GaitParameters",
     "HeadingPlan",
     "InvalidParameterError",
@@ -45,11 +47,15 @@ __all__ = [
     "PeriodSolution",
     "PiecewiseZmp",
     "PlanningError",
+    "Replanner",
+    "SpeedProfile",
     "StepLengthSolution",
     "StepPlan",
+    "SteppingLimits",
     "SwingTrajectory",
     "axis_qp",
     "case2_model",
+    "period_for_speed",
     "plan_in_heading",
     "plan_step",
     "plan_stop",

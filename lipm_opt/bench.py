@@ -28,6 +28,7 @@ import numpy as np
 
 from .constrained import solve_constrained
 from .errors import InvalidParameterError, check_int
+from .feedback import Replanner, SteppingLimits, period_for_speed
 from .io import CliParser, atomic_write_text, check_output_path
 from .lipm import Lipm
 from .period import case1_functions, solve_period
@@ -114,6 +115,54 @@ def _drake_row(calls: int) -> dict[str, object]:
         }
     except Exception as exc:  # a comparison must not break the benchmark
         return {"skipped": f"pydrake found but the comparison failed: {exc!r}"}
+
+
+def _feedback_rows(calls: int, rng: np.random.Generator) -> dict[str, dict[str, object]]:
+    """Mid-step replans (:mod:`lipm_opt.feedback`) from pushed states of a T = 0.8 s walk."""
+    gait = GaitParameters(n_preview=3, period=0.8, double_support_ratio=0.2, step_width=0.2)
+    nominal = plan_step(
+        GaitParameters(
+            n_preview=3, period=0.8, double_support_ratio=0.2, step_width=0.2, velocity_policy="thesis"
+        ),
+        (0.0, 0.05),
+        (0.3, -0.1),
+        (0.1, 0.1),
+        "left",
+        (-0.1, -0.1, 0.0),
+        0.0,
+    )
+    rp = Replanner(gait, SteppingLimits())
+    n_in = 256
+    times = rng.uniform(0.05, 0.6, n_in)
+    pushes = np.column_stack([rng.uniform(-0.3, 0.3, n_in), rng.uniform(-0.15, 0.15, n_in)])
+    states = []
+    for t, dv in zip(times, pushes, strict=True):
+        p, v, _ = nominal.com(float(t))
+        sp, sv, sa = nominal.swing(float(t))
+        states.append(
+            (float(t), p[0], v[0] + dv, nominal.zmp(float(t))[0], (0.1, 0.1), "left",
+             gait.swing_duration - float(t), float(t), sp[0], sv[0], sa[0])
+        )  # fmt: skip
+    p3, _, _ = nominal.com(0.3)
+    sp, sv, sa = nominal.swing(0.3)
+    lateral = (0.3, p3[0], nominal.com(0.3)[1][0] + (0.0, 0.08), nominal.zmp(0.3)[0], (0.1, 0.1),
+               "left", 0.34, 0.3, sp[0], sv[0], sa[0])  # fmt: skip
+    rows: dict[str, dict[str, object]] = {
+        "feedback mid-step replan, fixed time (case II), n=3": {
+            **_time(lambda i: rp.replan(*states[i % n_in]), calls),
+            "target_us": 1000.0,
+        },
+        "feedback 2-step lateral recovery, fixed time, n=3": _time(lambda i: rp.replan(*lateral), calls),
+        "feedback mid-step replan, free time (51-point scan), n=3": _time(
+            lambda i: rp.replan(*states[i % n_in], free_time=True), max(calls // 20, 50), warmup=3
+        ),
+    }
+    lim = SteppingLimits(period_bounds=(0.4, 1.6), step_forward=0.6)
+    gait1 = GaitParameters(n_preview=4, double_support_ratio=0.25, single_support_length=0.1)
+    rows["speed command: period by case I, period_for_speed, n=4"] = _time(
+        lambda i: period_for_speed(gait1, 0.5, lim, 0.0, 0.9 + 0.2 * (i % 100) / 100, 0.0), calls
+    )
+    return rows
 
 
 def run(calls: int = 2000, seed: int = 0) -> dict[str, object]:
@@ -220,6 +269,7 @@ def run(calls: int = 2000, seed: int = 0) -> dict[str, object]:
         ipopt_calls,
         warmup=2,
     )
+    rows.update(_feedback_rows(calls, rng))
     t = time.perf_counter()
     case1_functions.cache_clear()
     case1_functions(4)
