@@ -1,0 +1,124 @@
+"""Terrain (sim.terrain): the geoms' poses by MuJoCo ray casts and box corners, and a foot resting
+on a plate measuring the plate's height through MuJoCo contact."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from sim.terrain import Terrain, TerrainError, parse_terrain, terrain_model
+
+TEXT = "plate:0.02@1.0,step:0.02@2.0,step:-0.02@3.0,ramp:3deg@4.0+1.0,ramp:-3deg@6.0+1.0"
+RISE = math.tan(math.radians(3.0))  # 0.0524 m over the 1 m ramp
+
+
+def heights_by_hand(x):
+    if 1.0 <= x <= 1.5 or 2.0 <= x <= 3.0:
+        return 0.02
+    if 4.0 <= x <= 5.0:
+        return (x - 4.0) * RISE
+    if 5.0 <= x <= 6.0:
+        return RISE
+    if 6.0 <= x <= 7.0:
+        return RISE - (x - 6.0) * RISE
+    return 0.0
+
+
+@pytest.fixture(scope="module")
+def legs_terrain():
+    terrain = parse_terrain(TEXT)
+    model = terrain_model(terrain)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return terrain, model, data
+
+
+def test_profile_matches_the_text():
+    terrain = parse_terrain(TEXT)
+    for x in np.linspace(0.013, 7.993, 161):  # off the edges (discontinuous there)
+        assert terrain.height(float(x)) == pytest.approx(heights_by_hand(float(x)), abs=1e-12)
+    assert Terrain([]).height(3.0) == 0.0
+
+
+def test_geoms_are_world_boxes_at_the_profile(legs_terrain):
+    _, m, d = legs_terrain
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) for i in range(m.ngeom)]
+    ids = [i for i, n in enumerate(names) if n and n.startswith("terrain_")]
+    assert len(ids) == 5  # plate, raised level, ramp up, plateau, ramp down
+    floor = names.index("floor")
+    for g in ids:
+        assert m.geom_bodyid[g] == 0 and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
+        assert (m.geom_contype[g], m.geom_conaffinity[g]) == (
+            m.geom_contype[floor],
+            m.geom_conaffinity[floor],
+        )
+        np.testing.assert_allclose(m.geom_friction[g], m.geom_friction[floor])
+    # The plate: a box from the floor to 0.02 m over x in [1.0, 1.5].
+    plate = names.index("terrain_0")
+    np.testing.assert_allclose(m.geom_pos[plate], (1.25, 0.0, 0.01), atol=1e-12)
+    np.testing.assert_allclose(m.geom_size[plate], (0.25, 1.0, 0.01), atol=1e-12)
+    # The up-ramp's top face corners are the slope's ends (box frame from MuJoCo's kinematics).
+    ramp = names.index("terrain_2")
+    c, r, s = d.geom_xpos[ramp], d.geom_xmat[ramp].reshape(3, 3), m.geom_size[ramp]
+    ends = [c + r @ np.array([sx * s[0], 0.0, s[2]]) for sx in (-1.0, 1.0)]
+    np.testing.assert_allclose(ends[0], (4.0, 0.0, 0.0), atol=1e-12)
+    np.testing.assert_allclose(ends[1], (5.0, 0.0, RISE), atol=1e-12)
+    # Rays cast straight down by MuJoCo hit the profile's height everywhere.
+    gid = np.zeros(1, dtype=np.int32)
+    for x in np.linspace(0.53, 7.93, 75):
+        for y in (-0.9, 0.0, 0.9):
+            dist = mujoco.mj_ray(
+                m, d, np.array([x, y, 1.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, gid
+            )
+            assert 1.0 - dist == pytest.approx(heights_by_hand(float(x)), abs=1e-9), (x, y)
+
+
+def stand(model, dx, dz, seconds=0.5):
+    """The robot at home moved by (dx, 0, dz), standing on its servos; (sole positions, contacts)."""
+    d = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, d, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home"))
+    d.qpos[0] += dx
+    d.qpos[2] += dz
+    for _ in range(round(seconds / model.opt.timestep)):
+        mujoco.mj_step(model, d)
+    sites = [
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{s}_sole_site") for s in ("left", "right")
+    ]
+    pairs = {tuple(sorted((int(c.geom[0]), int(c.geom[1])))) for c in d.contact[: d.ncon]}
+    return d.site_xpos[sites].copy(), pairs
+
+
+def test_a_foot_resting_on_a_plate_measures_its_height():
+    flat = terrain_model(parse_terrain("plate:0.03@5+1"))
+    plate = terrain_model(parse_terrain("plate:0.03@0.6+1.2"))
+    soles_flat, pairs_flat = stand(flat, 0.0, 0.0)
+    soles_plate, pairs_plate = stand(plate, 1.2, 0.03)
+    # Same contact penetration on the plate as on the floor: the sole is 0.03 m higher.
+    np.testing.assert_allclose(soles_plate[:, 2] - soles_flat[:, 2], 0.03, atol=1e-6)
+    np.testing.assert_allclose(soles_plate[:, 0] - soles_flat[:, 0], 1.2, atol=1e-6)
+    geom = {
+        n: mujoco.mj_name2id(plate, mujoco.mjtObj.mjOBJ_GEOM, n)
+        for n in ("terrain_0", "left_foot", "right_foot")
+    }
+    feet_on_plate = {tuple(sorted((geom["terrain_0"], geom[f]))) for f in ("left_foot", "right_foot")}
+    assert pairs_plate == feet_on_plate
+    assert all(mujoco.mj_name2id(flat, mujoco.mjtObj.mjOBJ_GEOM, "floor") in p for p in pairs_flat)
+
+
+def test_terrain_on_a_described_robot_keeps_its_home():
+    model = terrain_model(parse_terrain("ramp:3deg@0.5+1.0"), "talos")
+    g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "terrain_0")
+    assert g >= 0 and model.geom_bodyid[g] == 0
+    assert model.nkey == 1 and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home") == 0
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["", "plate", "plate:0.02", "plate:0.3@1.0", "ramp:20deg@1.0", "step:0.02@1.0+0.5", "plate:1deg@1",
+     "plate:0.02@0.0", "plate:0.02@1.0+0.0", "step:-0.02@1.0", "plate:0.02@2.0,plate:0.02@1.0",
+     "ramp:-3deg@1.0", "hill:0.1@1.0"],
+)  # fmt: skip
+def test_bad_terrain_names_the_flag(text):
+    with pytest.raises(TerrainError, match="--terrain"):
+        parse_terrain(text)
