@@ -78,7 +78,7 @@ from .errors import (
     check_range,
     check_side,
 )
-from .period import case1_functions, solve_period
+from .period import PeriodSolution, case1_functions, solve_period
 from .replan import GaitParameters, _floats
 from .zmp import PiecewiseZmp, SymbolicPieces, case2_pieces
 
@@ -502,8 +502,9 @@ class FeedbackPlan:
     x_u*(t0) of the plan minus the target [m]; ``feasible``; ``recovery_steps`` per axis (x, y):
     0 for the uniform thesis layout, k for a k-step recovery (module docstring); ``swing_ok``
     False when the swing-speed bound could not be met together with the reach bounds (the reach
-    won: the landing is outside the swing-speed box); ``timing_ok`` False when no τ >=
-    ``min_remaining_time`` keeps the period <= T_max (τ is then ``min_remaining_time``);
+    won: the landing is outside the swing-speed box); ``timing_ok``: with a free time, False when
+    no τ >= ``min_remaining_time`` keeps the period <= T_max (τ is then ``min_remaining_time``);
+    with a fixed time, whether the given τ puts the period inside [T_min, T_max] (reported only);
     ``com_ref_velocity0`` (2,) the reference CoM velocity at t0 (the measured one when feasible,
     else ω (x_u*(t0) - x_c(t0))).
     """
@@ -775,18 +776,17 @@ class Replanner:
         omega = self.omega
         tx, ty = x + vx / omega, y + vy / omega
         ctx = (tx, ty, zx, zy, p0x, p0y, sign, wpos[0], wpos[1])
-        timing_ok = True
+        t_min, t_max = lim.period_bounds
         if not free_time:
             tau = tau_nom
             g = self._gain(tau)
             sx, sy, swing_ok = self._solve(g, tau, ctx)
+            timing_ok = t_min - 1e-12 <= el + tau + self.t_ds <= t_max + 1e-12  # reported only
         else:
-            t_min, t_max = lim.period_bounds
             lo = max(lim.min_remaining_time, t_min - el - self.t_ds)
             hi = t_max - el - self.t_ds
-            if hi < lo:
-                timing_ok = hi >= lim.min_remaining_time
-                hi = lo
+            timing_ok = hi >= lo  # else T_max is already out of reach: land as soon as allowed
+            hi = max(hi, lo)
             tau, g, sx, sy, swing_ok = self._free_time(lo, hi, tau_nom, ctx)
         return self._build(t, tau, el, g, sx, sy, swing_ok, timing_ok, bool(free_time), ctx,
                            (x, y, vx, vy), stance_side, wpos, wvel, wacc, z1, yaw, y1)  # fmt: skip
@@ -923,6 +923,9 @@ class SpeedStep:
     """x_u*(0, T) - target at the chosen T [m]."""
     roots: tuple[float, ...]
     """All roots of (2.31) in the search range [s] (empty when none)."""
+    plan: PeriodSolution | None = None
+    """The case I ZMP and CoM of the chosen root (:func:`lipm_opt.solve_period`) when ``exact``
+    and not a stop request; None otherwise."""
 
 
 def period_for_speed(
@@ -976,7 +979,7 @@ def period_for_speed(
             gait.lip, v, r, ds, n, x0, xd0, p0, zmp_vel0=pv0, period_min=t_min, period_max=t_hi,
             search_range=(0.05, 20.0),
         )  # fmt: skip
-        return SpeedStep(v, sol.period, v * sol.period, True, residual(sol.period, v), sol.roots)
+        return SpeedStep(v, sol.period, v * sol.period, True, residual(sol.period, v), sol.roots, sol)
     except NoFeasibleRootError as exc:
         roots = exc.roots
     except NoRootError:

@@ -336,3 +336,33 @@ def test_limits_from_leg_geometry():
     assert lim.min_width == pytest.approx(0.12) and lim.max_width == pytest.approx(0.15 + 2 * rho)
     with pytest.raises(InvalidParameterError, match="hip_height"):
         SteppingLimits.from_geometry(leg_length=0.6, hip_height=0.7, hip_spacing=0.15, foot_width=0.1)
+
+
+def test_speed_profile_steps_chained_through_case_i_stay_bounded_in_the_ode():
+    """Accelerating 0.3 -> 0.45 m/s: each step's period by case I from the state the LIPM ODE
+    (solve_ivp, under the planned case I ZMP) reached at the end of the previous step."""
+    gait = GaitParameters(n_preview=4, double_support_ratio=0.25, single_support_length=0.1)
+    lim = SteppingLimits(period_bounds=(0.4, 1.6), step_forward=0.6)
+    prof = SpeedProfile([(0.0, 0.3), (3.0, 0.45)])
+    w = gait.omega
+    x, xd, p, pv, t = 0.0, 0.55, 0.0, 0.0, 0.0
+    for _ in range(4):
+        v = prof(t)
+        step = period_for_speed(gait, v, lim, x, xd, p, zmp_vel0=pv)
+        assert (
+            step.exact
+            and 0.4 <= step.period <= 1.6
+            and step.step_length == pytest.approx(v * step.period)
+        )
+        zmp = step.plan.zmp_trajectory
+        rhs = lambda s, y, zmp=zmp: [y[1], w * w * (y[0] - zmp.evaluate(s)[0, 0])]  # noqa: E731
+        knots = [k for k in zmp.knots if k < step.period] + [step.period]
+        y = np.array([x, xd])
+        for a, b in itertools.pairwise(knots):
+            y = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=1e-12, atol=1e-13).y[:, -1]
+        xs, xds = step.plan.com(np.array([step.period]))
+        np.testing.assert_allclose(y, [xs[0], xds[0]], atol=1e-7)
+        p_next = p + step.step_length
+        assert abs(y[0] + y[1] / w - p_next) < 0.15  # x_u stays near the next stance ZMP
+        x, xd, p, pv, t = y[0] - p_next, y[1], 0.0, 0.1 / (0.75 * step.period), t + step.period
+    assert t > 2.5 and prof(t) > 0.4
