@@ -705,8 +705,10 @@ class Replanner:
     ) -> float:
         wt, wx, wy = self.weights
         viol = (abs(sx.residual) + abs(sy.residual)) / beta
-        dev_x = float(np.mean((sx.x - self._nominal[0]) ** 2))
-        dev_y = float(np.mean((sy.x - self._nominal[1]) ** 2))
+        ex = sx.x - self._nominal[0]
+        ey = sy.x - self._nominal[1]
+        dev_x = float(ex @ ex) / self.n
+        dev_y = float(ey @ ey) / self.n
         return _RHO * viol + wt * (tau - tau_nom) ** 2 + wx * dev_x + wy * dev_y
 
     def _gain(self, tau: float) -> np.ndarray:
