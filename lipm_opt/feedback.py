@@ -793,6 +793,81 @@ class Replanner:
         return self._build(t, tau, el, g, sx, sy, swing_ok, timing_ok, bool(free_time), ctx,
                            (x, y, vx, vy), stance_side, wpos, wvel, wacc, z1, yaw, y1)  # fmt: skip
 
+    def _batch_axis(
+        self, b: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray, nominal: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`_solve_axis` for a batch of rows (N, n), except the k >= 2 recoveries.
+
+        Returns (x (N, n), residual (N,), exact (N,)): ``exact`` False marks the rows whose first
+        feasible layout is a k >= 2 recovery (their x is a placeholder; they take the exact QP).
+        """
+        n = b.shape[1]
+        u = c / b.sum(axis=1)
+        uniform = (lo.max(axis=1) <= u) & (u <= hi.min(axis=1))
+        fixed = np.clip(nominal, lo, hi)
+        bl, bh = b * lo, b * hi
+        low, high = np.minimum(bl, bh), np.maximum(bl, bh)
+        x = np.repeat(u[:, None], n, axis=1)
+        done = uniform.copy()
+        exact = np.ones(u.shape[0], dtype=bool)
+        for k in range(1, n + 1):
+            rest = c - (b[:, k:] * fixed[:, k:]).sum(axis=1)
+            feas = ~done & (low[:, :k].sum(axis=1) <= rest) & (rest <= high[:, :k].sum(axis=1))
+            if k == 1:
+                x[feas] = fixed[feas]
+                x[feas, 0] = rest[feas] / b[feas, 0]
+            else:
+                exact &= ~feas
+            done |= feas
+        none = ~done
+        if none.any():
+            top = c > high.sum(axis=1)
+            vertex = np.where(top[:, None], np.where(b > 0, hi, lo), np.where(b > 0, lo, hi))
+            x[none] = vertex[none]
+        residual = np.where(uniform, 0.0, (b * x).sum(axis=1) - c)
+        return x, residual, exact
+
+    def _batch_costs(
+        self, taus: np.ndarray, gains: np.ndarray, tau_nom: float, ctx: tuple
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The free-time cost of :meth:`_cost` for a batch of τ (``exact`` False: recompute)."""
+        tx, ty, zx, zy, p0x, p0y, sign, wx, wy = ctx
+        n, gait = self.n, self.gait
+        b = gains[:, 2 + n :]
+        gds = gains[:, 2 : 2 + n]
+        s = sign * self._alt
+        dsx, dsl = gait.single_support_length, gait.lateral_single_support_length
+        c_x = tx - gains[:, 0] * zx - gains[:, 1] * p0x - dsx * gds.sum(axis=1)
+        c_y = ty - gains[:, 0] * zy - gains[:, 1] * p0y - dsl * (gds @ s)
+        reach = self.limits.max_swing_speed * taus
+        rows = taus.shape[0]
+        bounds = []
+        for lo1, hi1, slo, shi in (
+            (self._lo_x, self._hi_x, wx - reach - p0x - dsx, wx + reach - p0x - dsx),
+            (self._lo_y, self._hi_y, *np.sort([sign * (wy - reach - p0y) - dsl,
+                                               sign * (wy + reach - p0y) - dsl], axis=0)),
+        ):  # fmt: skip
+            lo = np.repeat(lo1[None, :], rows, axis=0)
+            hi = np.repeat(hi1[None, :], rows, axis=0)
+            nlo, nhi = np.maximum(lo[:, 0], slo), np.minimum(hi[:, 0], shi)
+            empty = nlo > nhi
+            pick = np.where(shi > hi[:, 0], hi[:, 0], lo[:, 0])
+            lo[:, 0] = np.where(empty, pick, nlo)
+            hi[:, 0] = np.where(empty, pick, nhi)
+            bounds.append((lo, hi))
+        x_x, r_x, e_x = self._batch_axis(b, c_x, *bounds[0], self._nominal[0])
+        x_y, r_y, e_y = self._batch_axis(b * s, c_y, *bounds[1], self._nominal[1])
+        beta = np.abs(b.sum(axis=1))
+        beta[beta == 0.0] = 1.0
+        wt, wxw, wyw = self.weights
+        cost = (
+            _RHO * (np.abs(r_x) + np.abs(r_y)) / beta
+            + wt * (taus - tau_nom) ** 2
+            + wxw * ((x_x - self._nominal[0]) ** 2).mean(axis=1)
+            + wyw * ((x_y - self._nominal[1]) ** 2).mean(axis=1)
+        )
+        return cost, e_x & e_y
+
     def _free_time(
         self, lo: float, hi: float, tau_nom: float, ctx: tuple
     ) -> tuple[float, np.ndarray, _AxisSolution, _AxisSolution, bool]:
@@ -810,8 +885,14 @@ class Replanner:
             taus = np.linspace(a, b, count)
             fn.inputs[0][:] = taus
             gains = fn()[0].reshape(count, -1).copy()
-            for i, tt in enumerate(taus):
-                cand = evaluate(float(tt), gains[i])
+            costs, exact = self._batch_costs(taus, gains, tau_nom, ctx)
+            # Rows with a final batch cost: only the best needs its solution; the k >= 2
+            # recovery rows take the exact QP one by one.
+            rows = np.nonzero(~exact)[0].tolist()
+            if exact.any():
+                rows.append(int(np.argmin(np.where(exact, costs, np.inf))))
+            for i in rows:
+                cand = evaluate(float(taus[i]), gains[i])
                 if best is None or cand[0] < best[0]:
                     best = cand
             cell = (b - a) / (count - 1)

@@ -366,3 +366,23 @@ def test_speed_profile_steps_chained_through_case_i_stay_bounded_in_the_ode():
         assert abs(y[0] + y[1] / w - p_next) < 0.15  # x_u stays near the next stance ZMP
         x, xd, p, pv, t = y[0] - p_next, y[1], 0.0, 0.1 / (0.75 * step.period), t + step.period
     assert t > 2.5 and prof(t) > 0.4
+
+
+@pytest.mark.parametrize("dv", [(0.0, 0.0), (0.3, 0.0), (0.0, 0.08), (-0.2, -0.1), (1.5, 0.5)])
+def test_vectorised_free_time_costs_equal_the_scalar_solves(dv):
+    """The free-time scan's batch evaluation against the one-τ-at-a-time exact solve."""
+    state = mid_state(0.3, dv=dv)
+    rp = Replanner(GAIT, LIMITS)
+    w = GAIT.omega
+    ctx = (state["com_pos"][0] + state["com_vel"][0] / w, state["com_pos"][1] + state["com_vel"][1] / w,
+           *state["zmp"], *STANCE, -1.0, *state["swing_pos"][:2])  # fmt: skip
+    taus = np.linspace(0.05, 1.5, 24)
+    gains = np.array([rp._gain(float(t)) for t in taus])
+    costs, exact = rp._batch_costs(taus, gains, 0.34, ctx)
+    assert exact.any()
+    for i in np.nonzero(exact)[0]:
+        sx, sy, _ = rp._solve(gains[i], float(taus[i]), ctx)
+        beta = abs(float(gains[i, 5:].sum()))
+        assert costs[i] == pytest.approx(
+            rp._cost(float(taus[i]), 0.34, sx, sy, beta), rel=1e-12, abs=1e-14
+        )
