@@ -124,7 +124,9 @@ class SteppingLimits:
     period_bounds: tuple[float, float] = (0.3, 2.0)
     """(T_min, T_max) [s] of the step period elapsed + τ + T_d, within [0.05, 10]."""
     min_remaining_time: float = 0.05
-    """Smallest remaining swing time τ a free-time replan may choose [s], in (0, 10]."""
+    """Smallest remaining swing time τ a free-time replan may choose [s], in (0, 10]; once the
+    planned remaining time is at or below it, the touchdown time is kept (fixed-time replan),
+    so that the landing cannot be postponed tick after tick."""
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -779,6 +781,8 @@ class Replanner:
         tx, ty = x + vx / omega, y + vy / omega
         ctx = (tx, ty, zx, zy, p0x, p0y, sign, wpos[0], wpos[1])
         t_min, t_max = lim.period_bounds
+        if free_time and tau_nom <= lim.min_remaining_time:
+            free_time = False  # too close to touchdown to retime: the landing time stays
         if not free_time:
             tau = tau_nom
             g = self._gain(tau)

@@ -386,3 +386,12 @@ def test_vectorised_free_time_costs_equal_the_scalar_solves(dv):
         assert costs[i] == pytest.approx(
             rp._cost(float(taus[i]), 0.34, sx, sy, beta), rel=1e-12, abs=1e-14
         )
+
+
+def test_free_time_keeps_the_touchdown_once_it_is_near():
+    """Below min_remaining_time the landing time is kept (else each tick could postpone it)."""
+    state = mid_state(0.62, dv=(0.2, 0.0))
+    assert state["remaining"] < LIMITS.min_remaining_time
+    plan = Replanner(GAIT, LIMITS).replan(**state, free_time=True)
+    assert plan.remaining == pytest.approx(state["remaining"]) and not plan.free_time
+    assert plan.touchdown == pytest.approx(0.64)
