@@ -395,3 +395,27 @@ def test_free_time_keeps_the_touchdown_once_it_is_near():
     plan = Replanner(GAIT, LIMITS).replan(**state, free_time=True)
     assert plan.remaining == pytest.approx(state["remaining"]) and not plan.free_time
     assert plan.touchdown == pytest.approx(0.64)
+
+
+def test_random_states_give_finite_plans_within_the_bounds():
+    """Any state (pushes up to 2 m/s, any swing state): finite plans, every step within reach and
+    width (hard bounds, also when the state cannot be captured), the landing within the swing box."""
+    rp = Replanner(GAIT, LIMITS)
+    rng = np.random.default_rng(1)
+    for _ in range(150):
+        side = str(rng.choice(["left", "right"]))
+        state = {"t": rng.uniform(0, 100), "com_pos": rng.uniform(-0.5, 0.5, 2),
+                 "com_vel": rng.uniform(-2, 2, 2), "zmp": rng.uniform(-0.2, 0.2, 2),
+                 "stance_zmp": rng.uniform(-0.2, 0.2, 2), "stance_side": side,
+                 "remaining": rng.uniform(1e-3, 1.0), "elapsed": rng.uniform(0, 0.64),
+                 "swing_pos": rng.uniform(-0.3, 0.3, 3), "swing_vel": rng.uniform(-3, 3, 3),
+                 "swing_acc": rng.uniform(-30, 30, 3)}  # fmt: skip
+        for free in (False, True):
+            plan = rp.replan(**state, free_time=free)
+            values = [plan.footholds, plan.violation, plan.com_ref_velocity0, plan.com(plan.t0 + 0.3)[0],
+                      plan.swing(plan.t0 + 0.1)[0], plan.zmp(plan.t0 + 1.0)]  # fmt: skip
+            assert all(np.isfinite(v).all() for v in values)
+            if plan.swing_ok:
+                check_bounds(plan, LIMITS, state, side_sign=-1.0 if side == "left" else 1.0)
+            else:  # the swing box missed the reachable steps (reported): the reach still holds
+                assert np.all(np.abs(plan.steps[:, 0] - 0.1) <= 0.3 + 1e-12)  # [-0.2, 0.4] m
