@@ -1005,7 +1005,8 @@ class SpeedStep:
     """d = v T [m] (2.24)."""
     exact: bool
     """True when T is a root of (2.31) in [T_min, T_max] (with |d| within the forward reach);
-    False: no such root, T minimises |x_u*(0, T) - target| on a grid of the window (reported)."""
+    False: no such root, T minimises |x_u*(0, T) - target| on a 240-point grid of the window
+    (reported)."""
     residual: float
     """x_u*(0, T) - target at the chosen T [m]."""
     roots: tuple[float, ...]
@@ -1052,7 +1053,9 @@ def period_for_speed(
     fns = case1_functions(n)
 
     def residual(period: float, vv: float) -> float:
-        return float(fns.xu(period, [vv, r, ds, gait.omega, p0, pv0])[0]) - target
+        fns.scalar.inputs[0][0] = period
+        fns.scalar.inputs[1][:] = (vv, r, ds, gait.omega, p0, pv0)
+        return float(fns.scalar()[0][0]) - target
 
     if abs(v) < vmin:
         return SpeedStep(v, gait.period, 0.0, True, residual(gait.period, 0.0), ())
@@ -1071,8 +1074,10 @@ def period_for_speed(
         roots = exc.roots
     except NoRootError:
         roots = ()
-    grid = np.linspace(t_min, t_hi, 64)
-    res = np.array([residual(float(T), v) for T in grid])
+    grid = np.linspace(t_min, t_hi, fns.n_grid)  # one mapped CasADi call
+    fns.grid.inputs[0][:] = grid
+    fns.grid.inputs[1][:] = (v, r, ds, gait.omega, p0, pv0)
+    res = fns.grid()[0] - target
     i = int(np.argmin(np.abs(res)))
     return SpeedStep(v, float(grid[i]), v * float(grid[i]), False, float(res[i]), roots)
 
