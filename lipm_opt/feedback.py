@@ -11,8 +11,10 @@ remaining time τ: linear from the current ZMP z(t) to the end e_1 = p_0 + d_ss 
 the stance foot, then the cubic double support (T_d = rT) to f_1 = e_1 + Δ_1, then n - 1 full
 steps. x_u*(t) is affine in the waypoints θ = (z(t), p_0, d_ss,1..n, Δ_1..n) for every τ (2.33);
 CasADi builds the map symbolically once per n (:func:`midstep_functions`) and a replan calls it
-through its memory buffers (:class:`lipm_opt._fast.BufferedFunction`), so a fixed-τ replan is a
-small number of vector operations (case II path, tens of µs).
+through its memory buffers (:class:`lipm_opt._fast.BufferedFunction`), and the closed-form CoM
+(:class:`lipm_opt.com.BoundedCom`) comes from the same call as a linear map of (x_s(t), θ), so a
+fixed-τ replan is a few small vector operations, no iteration (about 0.1 ms with the ZMP, CoM and
+swing objects; ``python -m lipm_opt.bench``).
 
 Bounds (:class:`SteppingLimits`, foot to foot, per step): forward step in [-back, fwd], lateral
 width toward the swing side in [min_width, max_width] (no cross-over: the swing foot never lands
@@ -38,8 +40,11 @@ and of the joint constrained problem of :mod:`lipm_opt.constrained`, thesis 6.2)
 ρ |violation| / β + w_T (τ - τ_nom)² + w_x mean (Δx_i - Δx_nom)² + w_y mean (|Δy_i| - Δy_nom)²
 over [τ_lo, τ_hi] by a scan of 24 points (one mapped CasADi call) then three scans of 9 points
 over the two cells around the best point so far (the cost is discontinuous where the layout
-changes, so no local descent); every evaluation is the exact fixed-τ solve above, and the chosen τ
-is the best point of the scans (resolution (τ_hi - τ_lo) / 1472).
+changes, so no local descent); every evaluation is the exact fixed-τ solve above (vectorised
+over the scan, the k >= 2 recoveries one by one), and the chosen τ is the best point of the scans
+(resolution (τ_hi - τ_lo) / 1472). τ_lo = max(``min_remaining_time``, T_min - elapsed - T_d),
+τ_hi = T_max - elapsed - T_d; once the planned remaining time is at or below
+``min_remaining_time`` the touchdown time is kept (else each tick could postpone it).
 
 The swing foot is retargeted (:class:`RetargetedSwing`): x, y and yaw one quintic from the current
 position, velocity and acceleration to the new landing at rest at t + τ; z a quintic to the apex
