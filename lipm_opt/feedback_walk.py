@@ -199,10 +199,15 @@ DIRECTIONS = {"+x": (1.0, 0.0), "-x": (-1.0, 0.0), "+y": (0.0, 1.0), "-y": (0.0,
 
 
 def push_scan(
-    steps: int = 6, max_push: float = 1.0, resolution: float = 0.1, gait: object = None
+    steps: int = 6,
+    max_push: float = 1.0,
+    resolution: float = 0.1,
+    gait: object = None,
+    limits: SteppingLimits | None = None,
 ) -> dict[str, object]:
     """Every push magnitude in (0, max_push] [m/s] on a ``resolution`` grid, per direction and
-    mode (module docstring), on the T = 0.8 s, r = 0.2 gait with default :class:`SteppingLimits`.
+    mode (module docstring), on ``gait`` (default T = 0.8 s, r = 0.2) within ``limits`` (default
+    :class:`SteppingLimits`).
 
     Returns {"outcomes": mode -> direction -> [(dv, survived)], "smallest_fall": mode ->
     direction -> dv or None (none fell)}.
@@ -214,7 +219,7 @@ def push_scan(
         if gait is not None
         else GaitParameters(n_preview=3, period=0.8, double_support_ratio=0.2, step_width=0.2)
     )
-    rp = Replanner(g, SteppingLimits())  # type: ignore[arg-type]
+    rp = Replanner(g, limits if limits is not None else SteppingLimits())  # type: ignore[arg-type]
     mags = np.round(np.arange(1, round(max_push / resolution) + 1) * resolution, 10)
     outcomes: dict[str, dict[str, list[tuple[float, bool]]]] = {}
     smallest: dict[str, dict[str, float | None]] = {}
