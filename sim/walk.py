@@ -147,7 +147,9 @@ class WalkParameters(WalkingParameters):
         ``zmp_grace_time`` [s]; ``log_rate`` [Hz] of the recorded series.
     Robot
         ``robot``: ``"legs"`` (the bundled model) or another name of :func:`sim.robots.get_robot`
-        / the path of a user's description file; :func:`walk_parameters` gives a robot's
+        / the path of a user's description file; ``terrain`` (:func:`sim.terrain.parse_terrain`,
+        e.g. ``"plate:0.01@1.0"``: ground the controller does not know, empty for flat);
+        :func:`walk_parameters` gives a robot's
         defaults (its description's ``[walk]`` table, the step width from its sole spacing, the
         fall height at 2/3 of its home base height).
     """
@@ -159,6 +161,7 @@ class WalkParameters(WalkingParameters):
     imu_gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
     seed: int = 0
     robot: str = "legs"
+    terrain: str = ""
     fall_base_height: float | None = None
     zmp_grace_time: float = 0.2
     log_rate: float = 100.0
@@ -177,6 +180,13 @@ class WalkParameters(WalkingParameters):
         object.__setattr__(self, "imu_gyro_bias", tuple(float(x) for x in b))
         if self.fall_base_height is not None:
             check_number("fall_base_height", self.fall_base_height, 0.0, 3.0, "m", open_low=True)
+        if self.terrain:
+            from sim.terrain import parse_terrain
+
+            try:
+                parse_terrain(self.terrain, "terrain")
+            except ValueError as exc:
+                raise WalkParameterError(str(exc)) from exc
         if not isinstance(self.robot, str) or not self.robot:
             raise WalkParameterError(
                 f"robot must be a robot name or a description path, got {self.robot!r}"
@@ -386,7 +396,14 @@ class WalkSimulation:
         #: The robot's description (``params.robot``: a registered name or a file).
         self.description = desc = get_robot(p.robot)
         pm = desc.build_pinocchio()
-        m = model if model is not None else build_mujoco(desc, pm)
+        if model is not None:
+            m = model
+        elif p.terrain:
+            from sim.terrain import parse_terrain, terrain_model
+
+            m = terrain_model(parse_terrain(p.terrain, "terrain"), p.robot)
+        else:
+            m = build_mujoco(desc, pm)
         self.plant = MujocoPlant(m, pm, desc.base_frame, sensors, imu)
         self.robot = walking_robot(desc, pm, self.plant)
         self.controller = WalkingController(self.robot, p, self.plant.measure(noise=False))
