@@ -74,7 +74,6 @@ class MujocoPlant:
         #: Nominal servo stiffness per actuator [N m/rad] (the model's kp).
         self.kp_nominal = m.actuator_gainprm[:, 0].copy()
         self._scale = np.ones(m.nu)
-        self._wrenches = np.zeros((2, 6))
         self.reset()
 
     @property
@@ -102,23 +101,21 @@ class MujocoPlant:
         """What the robot's sensors read now, plus the base's ground truth (copies); ``noise``
         False reads the F/T sensors without their configured noise (no draw of the generator)."""
         d = self.data
-        q, v = self.state_map.read(d)
-        raw = self.sensors.raw(d, noise)  # the wrench the sole exerts on its parent, site frame
-        w = self._wrenches
-        w[:, 0:3] = -raw[:, 0, :]
-        w[:, 3:6] = -raw[:, 1, :]
-        quat, gyro = np.array([q[6], q[3], q[4], q[5]]), v[3:6]
+        base, quat, joints_q, lin, gyro, joints_v = self.state_map.read_parts(d)
+        # the wrench the sole exerts on its parent, site frame: (side, force|torque, xyz)
+        raw = self.sensors.raw(d, noise)
+        wrenches = np.negative(raw.reshape(2, 6))  # ground on foot: force, moment per side
         if self.imu is not None and noise:
             quat, gyro = self.imu.measure(quat, gyro)
         return Measurement(
             t=float(d.time),
-            q=q[7:],
-            v=v[6:],
+            q=joints_q,
+            v=joints_v,
             imu_orientation=quat,
             imu_angular_velocity=gyro,
-            foot_wrenches=w.copy(),
-            base_position=q[0:3],
-            base_linear_velocity=d.qvel[0:3].copy(),
+            foot_wrenches=wrenches,
+            base_position=base,
+            base_linear_velocity=lin,
         )
 
     def _set_scale(self, scale_ctrl: np.ndarray) -> None:
@@ -127,14 +124,19 @@ class MujocoPlant:
         m.actuator_gainprm[:, 0] = kp
         m.actuator_biasprm[:, 1] = -kp
         self._scale = scale_ctrl.copy()
+        self._scale_joints = self.state_map.joints_from_ctrl(self._scale).tolist()
 
     def apply(self, command: JointCommand) -> None:
         """Servo set-points ``q_ref`` and stiffness ``kp_nominal * stiffness_scale``."""
         sm = self.state_map
         self.data.ctrl[:] = sm.ctrl_from_joints(command.q_ref)
-        scale = sm.ctrl_from_joints(command.stiffness_scale)
-        if not np.array_equal(scale, self._scale):
-            self._set_scale(scale)
+        # the stiffness rarely changes (around touchdown): compare plain floats first
+        values = np.asarray(command.stiffness_scale, dtype=float).tolist()
+        if values != self._scale_joints:
+            scale = sm.ctrl_from_joints(command.stiffness_scale)
+            if not np.array_equal(scale, self._scale):
+                self._set_scale(scale)
+            self._scale_joints = values
 
     def step(self) -> None:
         """One physics step (``mj_step``)."""

@@ -222,6 +222,32 @@ class StateMap:
         """Pinocchio ``(q, v)`` of a MuJoCo ``MjData`` (copies)."""
         return self.to_pinocchio(data.qpos, data.qvel)
 
+    def read_parts(
+        self, data: mujoco.MjData
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The state as a robot's sensors split it (copies, no full ``(q, v)`` built):
+        base position [m] (3,), base quaternion (w, x, y, z) (4,), joint angles [rad] (12,,
+        Pinocchio joint order), base linear velocity in the world [m/s] (3,), base angular
+        velocity in the base frame [rad/s] (3,), joint velocities [rad/s] (12,).
+
+        The same numbers as :meth:`read` (``q[0:3]``, ``q[3:7]`` reordered, ``q[7:]``,
+        ``qvel`` of the free joint, ``v[3:6]``, ``v[6:]``), with the same quaternion check.
+        """
+        qpos, qvel = data.qpos, data.qvel
+        quat = qpos[self._mj_quat]
+        w, x, y, z = quat.tolist()
+        self._check_quat(w, x, y, z, "qpos")
+        q0 = self._mj_quat.start - 3
+        v0 = self._mj_lin.start
+        return (
+            qpos[q0 : q0 + 3].copy(),
+            quat.copy(),
+            qpos[self.mj_joint_qpos],
+            qvel[v0 : v0 + 3].copy(),
+            qvel[v0 + 3 : v0 + 6].copy(),
+            qvel[self.mj_joint_dof],
+        )
+
     def write(self, data: mujoco.MjData, q: np.ndarray, v: np.ndarray) -> None:
         """Set ``data.qpos`` and ``data.qvel`` from Pinocchio ``(q, v)``."""
         qpos, qvel = self.to_mujoco(q, v)

@@ -215,6 +215,7 @@ class _OsqpWorkspace:
         self._shape = (n_o, m_o)
         self.settings = settings
         self.solver: osqp.OSQP | None = None
+        self._ext: Any = None
 
     def _fill(self, p: QpProblem) -> None:
         n, m_g, m_a = self.n, self.m_g, self.m_a
@@ -251,11 +252,24 @@ class _OsqpWorkspace:
                 u=self._u.copy(),
                 **self.settings.as_osqp_kwargs(),
             )
+            self._ext = getattr(self.solver, "_solver", None) if _OSQP_NEW_NAMES else None
+        elif self._ext is not None:
+            # OSQP 1.x: the extension's own update/solve, as ``OSQP.update``/``OSQP.solve`` call
+            # them (same order, vectors already clipped to +-OSQP_INFTY by ``_fill``) without the
+            # wrapper's per-call bookkeeping (derivative cache, info namespace): ~35 µs a tick.
+            self._ext.update_data_vec(q=self._q, l=self._l, u=self._u)
+            self._ext.update_data_mat(P_x=self._px, P_i=None, A_x=self._ax, A_i=None)
         else:
             self.solver.update(Px=self._px, Ax=self._ax, q=self._q, l=self._l, u=self._u)
-        res = self.solver.solve(raise_error=False) if _OSQP_NEW_NAMES else self.solver.solve()
-        info = res.info
-        return res.x[: self.n], res.y[: self.m], str(info.status), int(info.status_val), int(info.iter)
+        ext = self._ext
+        if ext is not None:
+            ext.solve()
+            info, sol = ext.info, ext.solution
+            x, y = sol.x, sol.y
+        else:
+            res = self.solver.solve(raise_error=False) if _OSQP_NEW_NAMES else self.solver.solve()
+            info, x, y = res.info, res.x, res.y
+        return x[: self.n], y[: self.m], str(info.status), int(info.status_val), int(info.iter)
 
 
 class QpSolver:

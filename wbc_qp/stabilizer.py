@@ -47,6 +47,10 @@ RATE_RANGE_HZ = (1.0, 1.0e6)
 MIN_CUTOFF_FRACTION = 1.0e-4
 """Lowest cutoff as a fraction of the rate: below it the DC gain of the sections drifts > 1e-9."""
 
+_NDARRAY = np.ndarray
+_F64 = np.dtype(np.float64)
+_XY = (2,)
+
 
 def _real(
     name: str,
@@ -143,6 +147,8 @@ class Stabilizer:
         g = self.gains
         self._kc = np.array([g.k_x, g.k_y])
         self._kz = np.array([g.k_zx, g.k_zy])
+        self._kc_f = (g.k_x, g.k_y)
+        self._kz_f = (g.k_zx, g.k_zy)
         self._sign = -1.0 if as_printed else 1.0
 
     def command(
@@ -165,6 +171,27 @@ class Stabilizer:
         Each must be a finite array of shape (2,); scalars and other shapes raise
         :class:`WbcInputError` naming the argument, and so does a non-finite command (overflow).
         """
+        if (
+            type(com_ref) is _NDARRAY
+            and type(com_velocity_ref) is _NDARRAY
+            and type(zmp_ref) is _NDARRAY
+            and type(com) is _NDARRAY
+            and type(zmp) is _NDARRAY
+            and com_ref.shape == com_velocity_ref.shape == zmp_ref.shape == _XY
+            and com.shape == zmp.shape == _XY
+            and com_ref.dtype == com_velocity_ref.dtype == zmp_ref.dtype == _F64
+            and com.dtype == zmp.dtype == _F64
+        ):
+            # Fast path (every control tick): plain floats, the same arithmetic as below. A
+            # non-finite input makes the command non-finite (every input enters with a nonzero
+            # coefficient), which falls through to the checks below for their message.
+            (rx, ry), (vx, vy), (px, py) = com_ref.tolist(), com_velocity_ref.tolist(), zmp_ref.tolist()
+            (cx, cy), (zx, zy) = com.tolist(), zmp.tolist()
+            (kx, ky), (kzx, kzy), sg = self._kc_f, self._kz_f, self._sign
+            ox = vx + sg * (kx * (rx - cx) - kzx * (px - zx))
+            oy = vy + sg * (ky * (ry - cy) - kzy * (py - zy))
+            if math.isfinite(ox) and math.isfinite(oy):
+                return np.array((ox, oy))
         com_ref = _xy("com_ref", com_ref)
         com_velocity_ref = _xy("com_velocity_ref", com_velocity_ref)
         zmp_ref = _xy("zmp_ref", zmp_ref)
@@ -231,31 +258,40 @@ class ZmpLowPass:
         # Per section the recursion coefficients, and the state for a unit input at steady state.
         self._sections = [tuple(float(c) for c in sec) for sec in self.sos]
         self._zi_unit = scipy.signal.sosfilt_zi(self.sos)  # (sections, 2)
-        self._z: np.ndarray | None = None
+        self._z: list[list[list[float]]] | None = None
 
     def reset(self, value: np.ndarray) -> None:
         """Set the state to steady state at ``value`` (channels,): the output starts there."""
         v = _vector("value", value, self.channels)
-        self._z = self._zi_unit[:, :, None] * v[None, None, :]  # (sections, 2, channels)
+        z = self._zi_unit[:, :, None] * v[None, None, :]  # (sections, 2, channels)
+        # The state as plain floats, per section [z0 per channel, z1 per channel]: one tick is
+        # a few dozen float operations (numpy's per-call cost dominates on 2 channels).
+        self._z = [[z[k, 0].tolist(), z[k, 1].tolist()] for k in range(z.shape[0])]
 
     def update(self, x: np.ndarray) -> np.ndarray:
         """Filter one sample (channels,) and return the output (channels,).
 
         The first sample after construction initialises the state at steady state on itself.
         """
-        x = _vector("x", x, self.channels)
+        if type(x) is _NDARRAY and x.dtype == _F64 and x.shape == (self.channels,):
+            xs = x.tolist()
+            if not all(map(math.isfinite, xs)):
+                xs = _vector("x", x, self.channels).tolist()  # raises
+        else:
+            xs = _vector("x", x, self.channels).tolist()
         if self._z is None:
-            self.reset(x)
+            self.reset(np.array(xs))
         z = self._z
         assert z is not None
-        y = x
-        for k, (b0, b1, b2, _, a1, a2) in enumerate(self._sections):
-            u = y
-            zk = z[k]
-            y = b0 * u + zk[0]
-            zk[0] = b1 * u - a1 * y + zk[1]
-            zk[1] = b2 * u - a2 * y
-        return y
+        out = []
+        for c, y in enumerate(xs):
+            for (b0, b1, b2, _, a1, a2), (z0, z1) in zip(self._sections, z, strict=True):
+                u = y
+                y = b0 * u + z0[c]
+                z0[c] = b1 * u - a1 * y + z1[c]
+                z1[c] = b2 * u - a2 * y
+            out.append(y)
+        return np.array(out)
 
 
 class StanceAnkleCompensator:
@@ -276,7 +312,7 @@ class StanceAnkleCompensator:
         m = config.model
         # Per side: parent joint of the ankle pitch, its placement rotation, and the velocity /
         # configuration indices of the two ankle joints, cached for the per-tick call.
-        self._joints: dict[str, tuple[int, np.ndarray, int, int, int, int]] = {}
+        self._joints: dict[str, tuple[int, Any, int, int, int, int]] = {}
         data = m.createData()
         pin.framesForwardKinematics(m, data, pin.neutral(m))
         for side, fid in config.sole_frame.items():
@@ -293,7 +329,7 @@ class StanceAnkleCompensator:
                 )
             self._joints[side] = (
                 int(m.parents[j5]),
-                np.array(m.jointPlacements[j5].rotation),
+                tuple(tuple(r) for r in np.array(m.jointPlacements[j5].rotation).tolist()),
                 int(m.idx_vs[j5]) - 6,
                 int(m.idx_vs[j6]) - 6,
                 int(m.idx_qs[j5]),
@@ -302,17 +338,27 @@ class StanceAnkleCompensator:
 
     def compensation(self, side: str) -> np.ndarray:
         """Increment (12,) [rad] to add to q_ref: nonzero at the ``side`` ankle pitch and roll."""
+        out = np.zeros(self.config.nj)
+        self.add_to(out, side)
+        return out
+
+    def add_to(self, q_ref: np.ndarray, side: str) -> None:
+        """Add :meth:`compensation` of ``side`` to ``q_ref`` (12,) [rad] in place (its two ankle
+        entries only; plain floats, the per-tick form)."""
         cfg = self.config
         try:
             parent_joint, placement, i5, i6, iq5, iq6 = self._joints[side]
         except KeyError:
             raise WbcInputError(f"side must be 'left' or 'right', got {side!r}") from None
-        parent = cfg.data.oMi[parent_joint].rotation @ placement
-        w = parent[2, :]  # world z seen from the parent frame: parent^T e_z
-        a = np.arctan2(w[0], w[2])
-        b = -np.arcsin(np.clip(w[1], -1.0, 1.0))
-        out = np.zeros(cfg.nj)
+        # world z seen from the parent frame: the last row of R_parent R_placement
+        r2x, r2y, r2z = cfg.data.oMi[parent_joint].rotation[2].tolist()
+        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = placement
+        wx = r2x * p00 + r2y * p10 + r2z * p20
+        wy = r2x * p01 + r2y * p11 + r2z * p21
+        wz = r2x * p02 + r2y * p12 + r2z * p22
+        a = math.atan2(wx, wz)
+        b = -math.asin(min(max(wy, -1.0), 1.0))
         q = cfg.q
-        out[i5] = self.gain * (a - q[iq5])
-        out[i6] = self.gain * (b - q[iq6])
-        return out
+        g = self.gain
+        q_ref[i5] += g * (a - float(q[iq5]))
+        q_ref[i6] += g * (b - float(q[iq6]))

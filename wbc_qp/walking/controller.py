@@ -46,7 +46,7 @@ from ..stabilizer import Stabilizer, StabilizerGains, StanceAnkleCompensator, Zm
 from ..zmp_constraint import ZmpConstraint
 from .parameters import SIDES, WalkingParameterError, WalkingParameters
 from .phases import Phase
-from .sensing import feet_zmp
+from .sensing import feet_zmp_floats
 from .support import polygon_margins, rectangle_margins
 from .types import ControllerStatus, JointCommand, Measurement, WalkingRobot
 
@@ -96,7 +96,6 @@ class WalkingController:
                 f"got {p.turn_per_step!r}"
             )
         m = self.model = robot.model
-        self._data = m.createData()
         self._sole_id = [m.getFrameId(robot.sole_frames[s]) for s in SIDES]
         self._corners_local = np.stack([robot.foot_corners(s) for s in SIDES])  # (2, 4, 3)
         self.lowpass = ZmpLowPass(p.zmp_cutoff, p.control_rate)
@@ -116,6 +115,10 @@ class WalkingController:
             base_frame=robot.base_frame,
         )
         self.compensator = StanceAnkleCompensator(self.wbc.config, p.compensator_gain)
+        #: The one kinematics of a tick (the WBC's): the controller's CoM, soles and the WBC's
+        #: Jacobians come from one evaluation.
+        self._config = self.wbc.config
+        self._corners_list = self._corners_local[:, :, :2].tolist()  # (2, 4, 2), z = 0
         self._kp = robot.servo_kp.copy()
         self._scale = np.ones(12)
         self._inv_kp = 1.0 / self._kp
@@ -177,6 +180,7 @@ class WalkingController:
         self.walk_start_x: float | None = None
         self.status = ControllerStatus(stance=self.stance)
         self._command = JointCommand(cfg.q[7:].copy(), self._scale.copy())
+        self._scale_out = self._command.stiffness_scale  # replaced (not edited) when it changes
 
     # ------------------------------------------------------------------ state and kinematics
     def _state(
@@ -200,9 +204,14 @@ class WalkingController:
         q[3:7] = (x, y, z, w)
         q[7:] = joints_q
         v = np.empty(self.model.nv)
-        # World-frame base velocity into the base frame (Pinocchio's free-flyer convention).
-        r = pin.Quaternion(w, x, y, z).toRotationMatrix()
-        v[0:3] = r.T @ np.asarray(meas.base_linear_velocity, dtype=float)
+        # World-frame base velocity into the base frame (Pinocchio's free-flyer convention):
+        # R^T u, the rotation by the conjugate quaternion, in plain floats.
+        ux, uy, uz = np.asarray(meas.base_linear_velocity, dtype=float).tolist()
+        x, y, z = -x, -y, -z
+        tx, ty, tz = 2.0 * (y * uz - z * uy), 2.0 * (z * ux - x * uz), 2.0 * (x * uy - y * ux)
+        v[0] = ux + w * tx + (y * tz - z * ty)
+        v[1] = uy + w * ty + (z * tx - x * tz)
+        v[2] = uz + w * tz + (x * ty - y * tx)
         v[3:6] = meas.imu_angular_velocity
         v[6:] = joints_v
         if initialise and self._estimator is not None:
@@ -210,20 +219,29 @@ class WalkingController:
         return q, v
 
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """CoM position and velocity [m, m/s] at (q, v); the sole placements updated."""
-        m, d = self.model, self._data
-        pin.centerOfMass(m, d, q, v)
-        for fid in self._sole_id:
-            pin.updateFramePlacement(m, d, fid)
-        return d.com[0], d.vcom[0]
+        """CoM position and velocity [m, m/s] at (q, v); the sole placements updated.
+
+        One evaluation for the tick: the WBC's :class:`~wbc_qp.configuration.Configuration`
+        (kinematics, joint and CoM Jacobians), which its ``step`` then finds cached; the CoM
+        velocity is ``J_c v``. The CoM is a view of the kinematics (valid until the next tick).
+        """
+        cfg = self._config.update(q)
+        return cfg.com, cfg.com_jacobian @ v
 
     def _sole(self, i: int) -> pin.SE3:
-        return self._data.oMf[self._sole_id[i]]
+        return self._config.data.oMf[self._sole_id[i]]
 
     def _feet_corners(self, i: int) -> np.ndarray:
         """World xy (4, 2) of foot ``i``'s contact rectangle corners."""
-        s = self._sole(i)
-        return (self._corners_local[i] @ s.rotation.T + s.translation)[:, :2]
+        return np.array(self._corners_xy(i))
+
+    def _corners_xy(self, i: int) -> list[tuple[float, float]]:
+        """World xy of foot ``i``'s contact rectangle corners, plain floats (4 x 2)."""
+        side = SIDES[i]
+        cfg = self._config
+        (r00, r01, _), (r10, r11, _), _ = cfg.sole_rotation[side].tolist()
+        tx, ty, _ = cfg.sole_position[side].tolist()
+        return [(r00 * cx + r01 * cy + tx, r10 * cx + r11 * cy + ty) for cx, cy in self._corners_list[i]]
 
     # ------------------------------------------------------------------ stiffness
     def _soften(self, side: str, soft: bool) -> None:
@@ -238,6 +256,7 @@ class WalkingController:
         kp = self._kp[j] * self._scale[j]
         self._inv_kp[j] = np.where(kp > 0.0, 1.0 / np.maximum(kp, 1e-300), 0.0)
         self._soft[side] = soft
+        self._scale_out = self._scale.copy()
 
     def load_offset(self, support: str, zmp_ref: np.ndarray, com_acc: np.ndarray | None) -> np.ndarray:
         """Servo offset τ/kp [rad] (12,) holding the planned load, at the controller's last
@@ -500,20 +519,23 @@ class WalkingController:
         if not math.isfinite(float(q.sum()) + float(v.sum())):
             raise ControllerError("measurement: non-finite state")
         com, vcom = self._kinematics(q, v)
-        d = self._data
-        rot = np.stack([d.oMf[f].rotation for f in self._sole_id])
-        pos = np.stack([d.oMf[f].translation for f in self._sole_id])
-        feet = feet_zmp(np.asarray(meas.foot_wrenches, dtype=float), rot, pos, p.contact_threshold)
-        contact = feet.contact
-        c_left, c_right = contact.tolist()
+        cfg = self._config
+        rot, pos = cfg.sole_rotation, cfg.sole_position
+        fz_l, fz_r, c_left, c_right, zx, zy = feet_zmp_floats(
+            np.asarray(meas.foot_wrenches, dtype=float).tolist(),
+            (rot["left"].tolist(), rot["right"].tolist()),
+            (pos["left"].tolist(), pos["right"].tolist()),
+            p.contact_threshold,
+        )
+        contact = np.array((c_left, c_right))
         if c_left or c_right:
-            zmp_raw = feet.zmp[:2]
+            zmp_raw = np.array((zx, zy))
             self._zmp_hold = zmp_raw
         else:  # no foot loaded: the ZMP is undefined; the filter holds its last input
             zmp_raw = self._zmp_hold
         zmp_f = self.lowpass.update(zmp_raw)
 
-        if not self._advance_phase(t, com, vcom, feet.normal_force):
+        if not self._advance_phase(t, com, vcom, (fz_l, fz_r)):
             return self._finish()
 
         # --- references
@@ -531,7 +553,9 @@ class WalkingController:
         if p.stabilizer:
             cmd = self.stabilizer_law.command(c_ref, cv_ref, p_ref, com[:2], zmp_f)
             if p.com_damping:
-                cmd = cmd + p.com_damping * (cv_ref - vcom[:2])
+                (ax, ay), (rx, ry), (mx, my, _) = cmd.tolist(), cv_ref.tolist(), vcom.tolist()
+                kv = p.com_damping
+                cmd = (ax + kv * (rx - mx), ay + kv * (ry - my))
             tg.com_xy_velocity[:] = cmd
         ph = self.phase
         swing_pos = None
@@ -570,24 +594,26 @@ class WalkingController:
             acc = c_acc if p.load_feedforward == "lipm" else None
             q_ref = q_ref + self.load_offset(support, p_ref, acc)
         if p.ankle_compensator:
+            if q_ref is out.q_ref:  # (the WBC's own reference stays untouched)
+                q_ref = q_ref.copy()
             if support == "double":
-                q_ref = (
-                    q_ref
-                    + self.compensator.compensation("left")
-                    + self.compensator.compensation("right")
-                )
+                self.compensator.add_to(q_ref, "left")
+                self.compensator.add_to(q_ref, "right")
             else:
-                q_ref = q_ref + self.compensator.compensation(support)
-        self._command = JointCommand(q_ref, self._scale.copy())
+                self.compensator.add_to(q_ref, support)
+        # The stiffness scale is shared between commands until it changes (a new array then).
+        self._command = JointCommand(q_ref, self._scale_out)
 
         # --- support margins of the raw and filtered ZMP
-        self._queries[0] = zmp_raw
-        self._queries[1] = zmp_f
         if c_left and c_right:
-            corners = np.concatenate([self._feet_corners(0), self._feet_corners(1)])
+            self._queries[0] = zmp_raw
+            self._queries[1] = zmp_f
+            corners = np.array(self._corners_xy(0) + self._corners_xy(1))
             margin, margin_f = polygon_margins(corners, self._queries).tolist()
         elif c_left or c_right:
-            margin, margin_f = rectangle_margins(self._feet_corners(0 if c_left else 1), self._queries)
+            margin, margin_f = rectangle_margins(
+                self._corners_xy(0 if c_left else 1), [zmp_raw.tolist(), zmp_f.tolist()]
+            )
         else:
             margin = margin_f = -math.inf
 

@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["FootZmp", "feet_zmp"]
+__all__ = ["FootZmp", "feet_zmp", "feet_zmp_floats"]
 
 
 class FootZmp(NamedTuple):
@@ -45,3 +45,38 @@ def feet_zmp(
     total = float(weight.sum())
     zmp = weight @ foot / total if total > 0.0 else 0.5 * (positions[0] + positions[1])
     return FootZmp(fz, contact, zmp)
+
+
+def feet_zmp_floats(
+    wrenches: list[list[float]],
+    rotations: tuple[list[list[float]], list[list[float]]],
+    positions: tuple[list[float], list[float]],
+    threshold: float,
+) -> tuple[float, float, bool, bool, float, float]:
+    """:func:`feet_zmp` in plain floats (the per-tick form: numpy's per-call cost dominates on two
+    feet): wrenches (2 x 6), sole rotations (2 x 3 x 3) and origins (2 x 3) [m] as nested lists.
+
+    Returns (f_z left, f_z right [N], contact left, contact right, ZMP x, ZMP y [m]); the ZMP is
+    the midpoint of the soles when no foot is in contact.
+    """
+    feet = []
+    weights = []
+    contacts = []
+    for w, r, p in zip(wrenches, rotations, positions, strict=True):
+        fz = w[2]
+        c = fz > threshold
+        inv = 1.0 / max(fz, 1e-9) if c else 0.0
+        lx, ly = -w[4] * inv, w[3] * inv
+        (r00, r01, r02), (r10, r11, r12), _ = r
+        feet.append((p[0] + (r00 * lx + r01 * ly + r02 * 0.0), p[1] + (r10 * lx + r11 * ly + r12 * 0.0)))
+        weights.append(fz * c)
+        contacts.append(c)
+    (fl, fr), (cl, cr) = weights, contacts
+    total = fl + fr
+    if total > 0.0:
+        (xl, yl), (xr, yr) = feet
+        zx, zy = (fl * xl + fr * xr) / total, (fl * yl + fr * yr) / total
+    else:
+        (pl, pr) = positions
+        zx, zy = 0.5 * (pl[0] + pr[0]), 0.5 * (pl[1] + pr[1])
+    return wrenches[0][2], wrenches[1][2], cl, cr, zx, zy

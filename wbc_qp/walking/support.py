@@ -54,14 +54,19 @@ def polygon_margins(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
     return out
 
 
-def rectangle_margins(corners: np.ndarray, queries: np.ndarray) -> list[float]:
+def rectangle_margins(corners: np.ndarray | list, queries: np.ndarray | list) -> list[float]:
     """:func:`polygon_margins` for a rectangle given by its corners (4, 2) in the order
     (+x, +y), (-x, +y), (-x, -y), (+x, -y) of its own axes (the single-support foot box).
 
     In the rectangle's frame, inside: min(a - |u|, b - |v|); outside: minus the distance
-    hypot(max(|u| - a, 0), max(|v| - b, 0)). Plain floats: the common case of every tick.
+    hypot(max(|u| - a, 0), max(|v| - b, 0)). Plain floats: the common case of every tick
+    (``corners`` and ``queries`` may also be nested lists of floats).
     """
-    (x0, y0), (x1, y1), (x2, y2), _ = corners.tolist()
+    if isinstance(corners, np.ndarray):
+        corners = corners.tolist()
+    if isinstance(queries, np.ndarray):
+        queries = queries.tolist()
+    (x0, y0), (x1, y1), (x2, y2), _ = corners
     ax, ay = x0 - x1, y0 - y1  # 2a along the box x axis
     bx, by = x1 - x2, y1 - y2  # 2b along the box y axis
     la, lb = math.hypot(ax, ay), math.hypot(bx, by)
@@ -69,7 +74,7 @@ def rectangle_margins(corners: np.ndarray, queries: np.ndarray) -> list[float]:
     cx, cy = 0.5 * (x0 + x2), 0.5 * (y0 + y2)
     a, b = 0.5 * la, 0.5 * lb
     out = []
-    for qx, qy in queries.tolist():
+    for qx, qy in queries:
         u = abs(ax * (qx - cx) + ay * (qy - cy)) - a
         v = abs(bx * (qx - cx) + by * (qy - cy)) - b
         if u <= 0.0 and v <= 0.0:
