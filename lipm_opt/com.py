@@ -51,7 +51,18 @@ class BoundedCom:
     * ``knots`` (m + 1,) absolute start times, ``durations`` (m + 1,) [s] (inf for the hold).
     """
 
-    __slots__ = ("_knot_list", "_last", "_table", "dim", "durations", "gains", "knots", "omega", "poly")
+    __slots__ = (
+        "_cols",
+        "_knot_list",
+        "_last",
+        "_table",
+        "dim",
+        "durations",
+        "gains",
+        "knots",
+        "omega",
+        "poly",
+    )
 
     def __init__(
         self, knots: np.ndarray, durations: np.ndarray, poly: np.ndarray, gains: np.ndarray, omega: float
@@ -70,6 +81,8 @@ class BoundedCom:
         self._table = np.concatenate(
             [poly.reshape(m1, 12 * dim).T, gains.reshape(m1, 2 * dim).T, -durations[None, :]], axis=0
         )
+        #: The table's columns as lists of floats, for the scalar-time path (built on first use).
+        self._cols: list[list[float]] | None = None
 
     @classmethod
     def from_zmp(
@@ -170,10 +183,40 @@ class BoundedCom:
         """x_s(t) [m], shape (N, dim) (2.21)."""
         return self._components(t)[2].T
 
+    def _evaluate_scalar(self, ts: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`evaluate` at one time ``ts`` [s] in plain floats (the per-tick case: the same
+        arithmetic as :meth:`_components`, without numpy's per-call cost on a few numbers)."""
+        cols = self._cols
+        if cols is None:
+            cols = self._cols = self._table.T.tolist()
+        k = min(max(bisect.bisect_right(self._knot_list, ts) - 1, 0), self._last)
+        s = ts - self._knot_list[k]
+        col = cols[k]
+        d = self.dim
+        c = 3 * d
+        val = [((col[3 * c + i] * s + col[2 * c + i]) * s + col[c + i]) * s + col[i] for i in range(c)]
+        w = self.omega
+        eu = math.exp(w * (s + col[-1]))
+        es = math.exp(-w * s)
+        pos, vel, acc = [], [], []
+        hw, w2 = 0.5 * w, w * w
+        for j in range(d):
+            xu = val[d + j] + col[4 * c + j] * eu
+            xs = val[2 * d + j] + col[4 * c + d + j] * es
+            x = 0.5 * (xu + xs)
+            pos.append(x)
+            vel.append(hw * (xu - xs))
+            acc.append(w2 * (x - val[j]))
+        return np.array((pos,)), np.array((vel,)), np.array((acc,))
+
     def evaluate(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(x_c [m], ẋ_c [m/s], ẍ_c [m/s²]) at absolute times t, each (N, dim) (2.22, 2.9).
 
-        The arrays are transposed views of (dim, N) buffers (not C-contiguous)."""
+        The arrays are transposed views of (dim, N) buffers (not C-contiguous); a scalar t gives
+        (1, dim) arrays."""
+        ts = scalar_time(t, self.knots[0])
+        if ts is not None:
+            return self._evaluate_scalar(ts)
         zmp, xu, xs = self._components(t)
         pos = 0.5 * (xu + xs)
         w = self.omega

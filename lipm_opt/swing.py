@@ -29,7 +29,7 @@ class SwingTrajectory:
     the position, velocity and acceleration.
     """
 
-    __slots__ = ("_half", "_table", "duration", "landing", "landing_yaw", "start", "t0")
+    __slots__ = ("_cols", "_half", "_table", "duration", "landing", "landing_yaw", "start", "t0")
 
     def __init__(
         self,
@@ -47,6 +47,7 @@ class SwingTrajectory:
         self.landing_yaw = landing_yaw
         self._table = table  # (72, 2)
         self._half = 0.5 * duration
+        self._cols: list[list[float]] | None = None  # the table's columns as lists of floats
 
     @property
     def touchdown(self) -> float:
@@ -73,13 +74,42 @@ class SwingTrajectory:
             val = val * sl + tab[12 * k : 12 * k + 12]
         return val
 
+    def _scalar(self, t: object, channels: tuple[int, ...]) -> list[float] | None:
+        """Values of ``channels`` at one time t in plain floats (the per-tick case: the same
+        arithmetic as :meth:`_channels`), or None for an array of times."""
+        ts = scalar_time(t, self.t0)
+        if ts is None:
+            return None
+        cols = self._cols
+        if cols is None:
+            cols = self._cols = self._table.T.tolist()
+        half = self._half
+        s = min(max(ts - self.t0, 0.0), self.duration)
+        piece = 1 if s > half else 0
+        sl = s - half * piece
+        col = cols[piece]
+        out = []
+        for i in channels:
+            v = col[60 + i] * sl + col[48 + i]
+            v = v * sl + col[36 + i]
+            v = v * sl + col[24 + i]
+            v = v * sl + col[12 + i]
+            out.append(v * sl + col[i])
+        return out
+
     def evaluate(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position [m], velocity [m/s], acceleration [m/s²]) at absolute times t, each (N, 3)."""
+        v = self._scalar(t, (0, 1, 2, 4, 5, 6, 8, 9, 10))
+        if v is not None:
+            return np.array((v[0:3],)), np.array((v[3:6],)), np.array((v[6:9],))
         val = self._channels(t)
         return val[0:3].T, val[4:7].T, val[8:11].T
 
     def yaw(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(yaw [rad], yaw rate [rad/s], yaw acceleration [rad/s²]) at absolute times t, each (N,)."""
+        v = self._scalar(t, (3, 7, 11))
+        if v is not None:
+            return np.array(v[0:1]), np.array(v[1:2]), np.array(v[2:3])
         val = self._channels(t)
         return val[3], val[7], val[11]
 

@@ -116,7 +116,7 @@ class PiecewiseZmp:
     Evaluating before t_0 raises :class:`InvalidParameterError`.
     """
 
-    __slots__ = ("_coeffs_ext", "_deriv", "_knot_list", "_last", "_tables", "dim", "knots")
+    __slots__ = ("_coeffs_ext", "_cols", "_deriv", "_knot_list", "_last", "_tables", "dim", "knots")
 
     def __init__(self, knots: np.ndarray, coeffs: np.ndarray, final: np.ndarray) -> None:
         knots = np.asarray(knots, dtype=float)
@@ -141,6 +141,7 @@ class PiecewiseZmp:
         self.dim = coeffs_ext.shape[2]
         self._deriv: dict[int, np.ndarray] = {0: coeffs_ext}
         self._tables: dict[int, np.ndarray] = {}
+        self._cols: dict[int, list[list[float]]] = {}  # the tables' columns as lists of floats
         self._knot_list = knots.tolist()
         self._last = len(self._knot_list) - 1
 
@@ -213,9 +214,14 @@ class PiecewiseZmp:
             k = bisect.bisect_right(self._knot_list, ts) - 1
             k = min(max(k, 0), self._last)
             s = ts - self._knot_list[k]
-            col = tab[:, k]
-            val = ((col[3 * d :] * s + col[2 * d : 3 * d]) * s + col[d : 2 * d]) * s + col[:d]
-            return val.reshape(1, d)
+            cols = self._cols.get(der)
+            if cols is None:
+                cols = self._cols[der] = tab.T.tolist()
+            col = cols[k]  # plain floats: the per-tick case, the same arithmetic as below
+            val = [
+                ((col[3 * d + i] * s + col[2 * d + i]) * s + col[d + i]) * s + col[i] for i in range(d)
+            ]
+            return np.array((val,))
         tt = check_times(t, self.knots[0])
         idx, s = self.locate(tt)
         c = np.take(tab, idx, axis=1)

@@ -72,7 +72,7 @@ class StanceKinematics:
 
     def __init__(self, config: Configuration) -> None:
         self.config = config
-        self._lever_points = np.zeros((2, 4))  # (c - p_f, p_s - p_f) padded with a 0
+        self._select = _selection()
 
     def compute(self, base_side: str) -> StanceJacobians:
         """Stance-fixed Jacobians at the configuration's last :meth:`Configuration.update`."""
@@ -80,26 +80,40 @@ class StanceKinematics:
         swing = other_side(base_side)
         j_f = cfg.frame_jacobian(cfg.sole_frame[base_side])
         j_s = cfg.frame_jacobian(cfg.sole_frame[swing])
-        jf_lin, jf_ang = j_f[:3, 6:], j_f[3:, 6:]
-        p_f = cfg.sole_position[base_side]
-        lev = self._lever_points
-        lev[0, :3] = cfg.com
-        lev[1, :3] = cfg.sole_position[swing]
-        lev[:, :3] -= p_f
-        # [[c - p_f]x; [p_s - p_f]x] (6 x 3) from the padded points by one gather
-        levers = (lev[:, _SKEW_INDEX] * _SKEW_SIGN).reshape(6, 3)
-        cross = levers @ jf_ang
-        out = np.empty((self.ROWS, cfg.nj))
-        np.subtract(cfg.com_jacobian[:, 6:], jf_lin, out=out[0:3])
-        np.subtract(j_s[:, 6:], j_f[:, 6:], out=out[3:9])
-        out[0:6] += cross
-        np.negative(jf_ang, out=out[9:12])
+        fx, fy, fz = cfg.sole_position[base_side].tolist()
+        cx, cy, cz = cfg.com.tolist()
+        sx, sy, sz = cfg.sole_position[swing].tolist()
+        ax, ay, az = cx - fx, cy - fy, cz - fz  # c - p_f
+        bx, by, bz = sx - fx, sy - fy, sz - fz  # p_s - p_f
+        # The four row blocks as one product L X, X = [J_q,c; J_q,f (6); J_q,s (6)] (15 x 12): one
+        # numpy call instead of one per block (their cost dominates at this size).
+        sel = self._select
+        sel[0:6, 6:9] = (
+            (0.0, -az, ay),
+            (az, 0.0, -ax),
+            (-ay, ax, 0.0),
+            (0.0, -bz, by),
+            (bz, 0.0, -bx),
+            (-by, bx, 0.0),
+        )
+        out = sel @ np.concatenate((cfg.com_jacobian[:, 6:], j_f[:, 6:], j_s[:, 6:]))
         return StanceJacobians(base_side, out[0:3], out[3:9], out[9:12], out)
 
 
-#: skew(a) = [[0, -a2, a1], [a2, 0, -a0], [-a1, a0, 0]] gathered from (a0, a1, a2, 0).
-_SKEW_INDEX = np.array([[3, 2, 1], [2, 3, 0], [1, 0, 3]])
-_SKEW_SIGN = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, -1.0], [-1.0, 1.0, 0.0]])
+def _selection() -> np.ndarray:
+    """L of :meth:`StanceKinematics.compute` (12 x 15) without its two lever blocks: rows CoM,
+    other foot linear, other foot angular, torso angular; columns J_q,c, J_q,f (linear, angular),
+    J_q,s (linear, angular)."""
+    eye = np.eye(3)
+    sel = np.zeros((12, 15))
+    sel[0:3, 0:3] = eye  # J_c = J_q,c - J_q,f + [c - p_f]x J_q,w,f
+    sel[0:3, 3:6] = -eye
+    sel[3:6, 9:12] = eye  # J_s = J_q,s - J_q,f + [p_s - p_f]x J_q,w,f
+    sel[3:6, 3:6] = -eye
+    sel[6:9, 12:15] = eye  # J_w,s = J_q,w,s - J_q,w,f
+    sel[6:9, 6:9] = -eye
+    sel[9:12, 6:9] = -eye  # J_0,w = -J_q,w,f
+    return sel
 
 
 def stance_jacobians(config: Configuration, base_side: str) -> StanceJacobians:
