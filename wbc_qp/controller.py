@@ -482,6 +482,7 @@ class WholeBodyController:
         self._slack_linear = np.array([c.linear_weight for c in soft], dtype=float)
         self._lower = np.zeros(n)
         self._upper = np.full(n, np.inf)
+        self._damping_eye = self.params.damping * np.eye(nj)
 
     def reset(self) -> None:
         """Forget the previous reference and warm starts; the previous CoM velocity becomes zero."""
@@ -620,7 +621,7 @@ class WholeBodyController:
         jw = j.T * w
         hq = jw @ j
         if p.damping:
-            hq.flat[:: nj + 1] += p.damping
+            hq += self._damping_eye  # μ I (one call; the zeros leave the rest unchanged)
         cq = jw @ v
         np.negative(cq, out=cq)
         g = hg = None

@@ -144,11 +144,16 @@ def primal_residual(p: QpProblem, x: np.ndarray) -> float:
 
 def _box_violation(lower: np.ndarray | None, upper: np.ndarray | None, x: np.ndarray) -> float:
     """Max violation of ``lower <= x <= upper`` (NaN for a non-finite x)."""
-    r = 0.0
-    if lower is not None:
-        r = float((lower - x).max())
-    if upper is not None:
-        r = max(r, float((x - upper).max())) if r == r else r
+    if lower is not None and upper is not None:  # (both: the controller's case, one reduction)
+        r = float(np.maximum(lower - x, x - upper).max())
+        if r != r:  # NaN in x or a bound
+            return float("nan")
+    else:
+        r = 0.0
+        if lower is not None:
+            r = float((lower - x).max())
+        if upper is not None:
+            r = max(r, float((x - upper).max())) if r == r else r
     if not math.isfinite(r) or not math.isfinite(float(x @ x)):
         return float("nan")
     return max(r, 0.0)
@@ -258,7 +263,9 @@ class _OsqpWorkspace:
             # them (same order, vectors already clipped to +-OSQP_INFTY by ``_fill``) without the
             # wrapper's per-call bookkeeping (derivative cache, info namespace): ~35 µs a tick.
             self._ext.update_data_vec(q=self._q, l=self._l, u=self._u)
-            self._ext.update_data_mat(P_x=self._px, P_i=None, A_x=self._ax, A_i=None)
+            # A = [I; anchor] alone is constant: only P changes then
+            a_x = self._ax if (self.m_g or self.m_a) else None
+            self._ext.update_data_mat(P_x=self._px, P_i=None, A_x=a_x, A_i=None)
         else:
             self.solver.update(Px=self._px, Ax=self._ax, q=self._q, l=self._l, u=self._u)
         ext = self._ext
