@@ -92,6 +92,7 @@ class WalkRecorder:
         max_tick_samples: int = 200_000,
     ) -> None:
         self.plant = plant
+        self._sites = [int(i) for i in plant.sole_site]
         self._log = _Decimated(LOG_COLUMNS, max_log_rows, log_every, expected_ticks // log_every + 2)
         self._ticks_ns = _Decimated({"ns": 1}, max_tick_samples, 1, expected_ticks + 2)
         self._acc = [0.0] * 7  # sums: com xy², com z², zmp f², zmp raw², n, swing², n_swing
@@ -125,8 +126,9 @@ class WalkRecorder:
             a[3] += (zx - px) ** 2 + (zy - py) ** 2
             a[4] += 1
             if status.swing_ref is not None:
-                es = self.plant.data.site_xpos[self.plant.sole_site[1 - i_st]] - status.swing_ref
-                a[5] += float(es @ es)
+                sx, sy, sz = self.plant.data.site_xpos[self._sites[1 - i_st]].tolist()
+                wx, wy, wz = status.swing_ref.tolist()
+                a[5] += (sx - wx) ** 2 + (sy - wy) ** 2 + (sz - wz) ** 2
                 a[6] += 1
         if ph >= int(Phase.START):
             if status.contact.any():  # no foot loaded: the ZMP is undefined (counted apart)
@@ -134,8 +136,8 @@ class WalkRecorder:
                 self.margin_min_filtered = min(self.margin_min_filtered, status.margin_filtered)
             else:
                 self.no_contact_ticks += 1
-        e = status.base_position - self.plant.data.qpos[0:3]
-        err = math.sqrt(float(e @ e))
+        (bx, by, bz), (tx, ty, tz) = status.base_position.tolist(), self.plant.data.qpos[0:3].tolist()
+        err = math.sqrt((bx - tx) ** 2 + (by - ty) ** 2 + (bz - tz) ** 2)
         b = self._base_err
         b[0], b[1], b[2] = max(b[0], err), err, b[2] + err * err
         if self._log.due():
