@@ -47,7 +47,7 @@ from ..zmp_constraint import ZmpConstraint
 from .parameters import SIDES, WalkingParameterError, WalkingParameters
 from .phases import Phase
 from .sensing import feet_zmp_floats
-from .support import polygon_margins, rectangle_margins
+from .support import hull_margins, rectangle_margins
 from .types import ControllerStatus, JointCommand, Measurement, WalkingRobot
 
 __all__ = ["ControllerError", "WalkingController"]
@@ -152,7 +152,6 @@ class WalkingController:
         self.targets.com_xy_velocity = np.zeros(2) if p.stabilizer else None
         self.targets.swing_velocity = np.zeros(6)
         self._zmp_hold = com[:2].copy()
-        self._queries = np.zeros((2, 2))
         self._feet_hold = {s: cfg.sole_position[s].copy() for s in SIDES}
         for s in SIDES:
             self._feet_hold[s][2] = 0.0
@@ -606,10 +605,9 @@ class WalkingController:
 
         # --- support margins of the raw and filtered ZMP
         if c_left and c_right:
-            self._queries[0] = zmp_raw
-            self._queries[1] = zmp_f
-            corners = np.array(self._corners_xy(0) + self._corners_xy(1))
-            margin, margin_f = polygon_margins(corners, self._queries).tolist()
+            margin, margin_f = hull_margins(
+                self._corners_xy(0) + self._corners_xy(1), [zmp_raw.tolist(), zmp_f.tolist()]
+            )
         elif c_left or c_right:
             margin, margin_f = rectangle_margins(
                 self._corners_xy(0 if c_left else 1), [zmp_raw.tolist(), zmp_f.tolist()]

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-__all__ = ["polygon_margin", "polygon_margins", "rectangle_margins"]
+__all__ = ["hull_margins", "polygon_margin", "polygon_margins", "rectangle_margins"]
 
 _PAIRS = {k: np.triu_indices(k, 1) for k in (2, 3, 4, 8)}
 
@@ -51,6 +51,60 @@ def polygon_margins(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
             continue
         u = rel / dist[:, None]
         out[r] = min(out[r], float(((pts @ u.T).max(axis=0) - u @ q[r]).min()))
+    return out
+
+
+def hull_margins(points: list[tuple[float, float]], queries: list[tuple[float, float]]) -> list[float]:
+    """:func:`polygon_margins` in plain floats through the hull itself (the per-tick form for the
+    double support's 8 corners, where the pairwise form costs 56 normals).
+
+    The convex hull by Andrew's monotone chain (counter-clockwise, collinear points dropped);
+    inside, the margin is the smallest distance to an edge line, outside minus the distance to the
+    nearest edge segment. Fewer than 3 hull vertices (degenerate points) go to
+    :func:`polygon_margins`.
+    """
+    pts = sorted(set(points))
+
+    def turn(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[tuple[float, float]] = []
+    for pt in pts:
+        while len(lower) >= 2 and turn(lower[-2], lower[-1], pt) <= 0.0:
+            lower.pop()
+        lower.append(pt)
+    upper: list[tuple[float, float]] = []
+    for pt in reversed(pts):
+        while len(upper) >= 2 and turn(upper[-2], upper[-1], pt) <= 0.0:
+            upper.pop()
+        upper.append(pt)
+    hull = lower[:-1] + upper[:-1]
+    if len(hull) < 3:
+        return polygon_margins(np.array(points, dtype=float), np.array(queries, dtype=float)).tolist()
+    edges = []
+    for i, (ax, ay) in enumerate(hull):
+        bx, by = hull[i + 1 - len(hull)]
+        ex, ey = bx - ax, by - ay
+        edges.append((ax, ay, ex, ey, math.hypot(ex, ey), ex * ex + ey * ey))
+    out = []
+    for qx, qy in queries:
+        inside = math.inf
+        for ax, ay, ex, ey, length, _ in edges:
+            # signed distance to the edge line, positive on the hull's (left) side
+            d = (ex * (qy - ay) - ey * (qx - ax)) / length
+            if d < inside:
+                inside = d
+        if inside >= 0.0:
+            out.append(inside)
+            continue
+        best = math.inf
+        for ax, ay, ex, ey, _, e2 in edges:
+            rx, ry = qx - ax, qy - ay
+            u = min(max((rx * ex + ry * ey) / e2, 0.0), 1.0)
+            dist = math.hypot(rx - u * ex, ry - u * ey)
+            if dist < best:
+                best = dist
+        out.append(-best)
     return out
 
 

@@ -1,0 +1,79 @@
+"""The per-tick float forms of the walking controller's sensing and support geometry, against
+independent references (scipy's convex hull, the vectorised numpy forms)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial import ConvexHull
+
+from wbc_qp.walking.sensing import feet_zmp, feet_zmp_floats
+from wbc_qp.walking.support import hull_margins, polygon_margins
+
+
+def _hull_margin(points: np.ndarray, p: np.ndarray) -> float:
+    """Signed distance to the boundary of scipy's hull (positive inside)."""
+    hull = ConvexHull(points)
+    v = points[hull.vertices]
+    inside = bool(np.all(hull.equations[:, :2] @ p + hull.equations[:, 2] <= 0.0))
+    dist = []
+    for a, b in zip(v, np.roll(v, -1, axis=0), strict=True):
+        s = np.clip((p - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+        dist.append(np.linalg.norm(a + s * (b - a) - p))
+    return min(dist) if inside else -min(dist)
+
+
+def _two_feet(rng: np.random.Generator) -> np.ndarray:
+    """Corners (8, 2) of two rotated, shifted foot rectangles (the double support)."""
+    signs = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float)
+    out = []
+    for side in (1.0, -1.0):
+        a = rng.uniform(-0.5, 0.5)
+        rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+        centre = np.array([rng.uniform(-0.2, 0.2), side * rng.uniform(0.05, 0.12)])
+        out.append((signs * rng.uniform(0.03, 0.12, 2)) @ rot.T + centre)
+    return np.concatenate(out)
+
+
+def test_hull_margins_match_scipy_hull_and_pairwise_form() -> None:
+    rng = np.random.default_rng(11)
+    for k in range(300):
+        pts = _two_feet(rng) if k % 2 else rng.normal(size=(8, 2))
+        q = rng.normal(size=(2, 2)) * (0.15 if k % 2 else 1.5)
+        got = hull_margins([tuple(p) for p in pts.tolist()], q.tolist())
+        ref = [_hull_margin(pts, x) for x in q]
+        assert np.allclose(got, ref, atol=1e-12)
+        assert np.allclose(got, polygon_margins(pts, q), atol=1e-12)
+
+
+def test_hull_margins_degenerate_points_fall_back() -> None:
+    # collinear corners: no area; the pairwise form decides (1 m off the segment: -1 m)
+    pts = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]
+    queries = [[1.0, 1.0], [3.0, 0.5]]
+    got = hull_margins(pts, queries)
+    assert got == polygon_margins(np.array(pts), np.array(queries)).tolist()
+    assert math.isclose(got[0], -1.0, abs_tol=1e-12)
+    # a vertex of the hull is on the boundary
+    square = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+    assert hull_margins(square, [[1.0, 1.0], [0.5, 0.5]]) == [0.0, 0.5]
+
+
+def test_feet_zmp_floats_match_vectorised_form() -> None:
+    rng = np.random.default_rng(5)
+    for k in range(200):
+        w = rng.normal(size=(2, 6)) * [5.0, 5.0, 200.0, 3.0, 3.0, 1.0]
+        w[:, 2] = np.abs(w[:, 2]) * (k % 4 != 0)  # some ticks with no foot loaded
+        rot = []
+        for _ in range(2):
+            q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+            rot.append(q * np.sign(np.linalg.det(q)))
+        rot_a = np.array(rot)
+        pos = rng.normal(size=(2, 3)) * 0.2
+        ref = feet_zmp(w, rot_a, pos, 10.0)
+        fl, fr, cl, cr, zx, zy = feet_zmp_floats(
+            w.tolist(), (rot[0].tolist(), rot[1].tolist()), (pos[0].tolist(), pos[1].tolist()), 10.0
+        )
+        assert [fl, fr] == ref.normal_force.tolist()
+        assert [cl, cr] == ref.contact.tolist()
+        assert np.allclose([zx, zy], ref.zmp[:2], rtol=0.0, atol=1e-12)
