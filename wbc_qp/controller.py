@@ -421,6 +421,7 @@ class WholeBodyController:
         self.constraints = cons
         self.zmp_constraint = zmp_constraint
         self.qp = QpSolver(p.solver, p.osqp, p.native_solver, p.primal_tol, p.dual_tol)
+        self._qp_label = f"qp/{self.qp.name}"
         self.fallback_qp = (
             QpSolver(fallback, p.osqp, True, p.primal_tol, p.dual_tol)
             if fallback not in FALLBACKS
@@ -565,7 +566,7 @@ class WholeBodyController:
             )
             try:
                 qdot = self._solve_qp(self.qp, j, v, w, bounds, ctx)
-                label = f"qp/{self.qp.name}"
+                label = self._qp_label
             except QpSolveError as exc:
                 self.stats.qp_failures += 1
                 self.stats.last_error = str(exc)

@@ -91,18 +91,34 @@ class JointLimits:
             )
         if velocity_mode not in VELOCITY_MODES:
             raise WbcInputError(f"velocity_mode must be one of {VELOCITY_MODES}, got {velocity_mode!r}")
-        self.lower = lo + m
-        self.upper = hi - m
+        self._stacked = np.stack([lo + m, hi - m])
         self.velocity = vel
         self.velocity_mode = velocity_mode
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower position limits (n,) [rad] (margin included)."""
+        return self._stacked[0]
+
+    @lower.setter
+    def lower(self, value: np.ndarray) -> None:
+        self._stacked = np.stack([np.asarray(value, dtype=float), self._stacked[1]])
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper position limits (n,) [rad] (margin included)."""
+        return self._stacked[1]
+
+    @upper.setter
+    def upper(self, value: np.ndarray) -> None:
+        self._stacked = np.stack([self._stacked[0], np.asarray(value, dtype=float)])
 
     def scaled(self, factor: float) -> JointLimits:
         """The same limits with velocity limits multiplied by ``factor`` (> 0)."""
         f = check_positive("factor", factor)
         out = JointLimits.__new__(JointLimits)
-        out.lower, out.upper, out.velocity, out.velocity_mode = (
-            self.lower,
-            self.upper,
+        out._stacked, out.velocity, out.velocity_mode = (
+            self._stacked,
             self.velocity * f,
             self.velocity_mode,
         )
@@ -146,13 +162,23 @@ class JointLimits:
             control_period: time between two calls [s] (for ``"reference_rate"``).
             previous_reference: last q_ref sent [rad] (12,) or None (then q is the anchor).
         """
-        lo, hi = self.reference_interval(q, gain_time, control_period, previous_reference)
         inv = 1.0 / gain_time
-        lo = lo - q
-        lo *= inv
-        hi = hi - q
-        hi *= inv
-        return Bounds(lo, hi)
+        if self.velocity_mode == "none":
+            lo, hi = self.lower - q, self.upper - q
+            lo *= inv
+            hi *= inv
+            return Bounds(lo, hi)
+        # reference_interval on the stacked (lower; upper) rows: one call per operation for both
+        if self.velocity_mode == "increment":
+            anchor, half = q, self.velocity * gain_time
+        else:
+            anchor = q if previous_reference is None else previous_reference
+            half = self.velocity * control_period
+        both = np.maximum(self._stacked, anchor - half)
+        np.minimum(both, anchor + half, out=both)
+        both -= q
+        both *= inv
+        return Bounds(both[0], both[1])
 
     def constraint(
         self,

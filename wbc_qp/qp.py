@@ -195,6 +195,7 @@ class _OsqpWorkspace:
         iu = np.triu_indices(n)
         order = np.lexsort((iu[0], iu[1]))
         self._p_rows, self._p_cols = iu[0][order], iu[1][order]
+        self._p_flat = (self._p_rows * n + self._p_cols).astype(np.intp)  # into H.ravel()
         p_indices = np.concatenate([self._p_rows, [n]]).astype(np.int64)
         p_indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1)), [n * (n + 1) // 2 + 1]]).astype(
             np.int64
@@ -224,7 +225,7 @@ class _OsqpWorkspace:
 
     def _fill(self, p: QpProblem) -> None:
         n, m_g, m_a = self.n, self.m_g, self.m_a
-        self._px[:-1] = p.H[self._p_rows, self._p_cols]
+        np.take(p.H, self._p_flat, out=self._px[:-1])
         ax = self._ax[:-1].reshape(n, 1 + m_g + m_a)
         if m_g:
             ax[:, 1 : 1 + m_g] = p.G.T
@@ -232,8 +233,14 @@ class _OsqpWorkspace:
             ax[:, 1 + m_g :] = p.A.T
         self._q[:n] = p.c
         lo, up = self._l, self._u
-        lo[:n] = -_OSQP_INF if p.lower is None else np.maximum(p.lower, -_OSQP_INF)
-        up[:n] = _OSQP_INF if p.upper is None else np.minimum(p.upper, _OSQP_INF)
+        if p.lower is None:
+            lo[:n] = -_OSQP_INF
+        else:
+            np.maximum(p.lower, -_OSQP_INF, out=lo[:n])
+        if p.upper is None:
+            up[:n] = _OSQP_INF
+        else:
+            np.minimum(p.upper, _OSQP_INF, out=up[:n])
         if m_g:
             lo[n : n + m_g] = -_OSQP_INF
             up[n : n + m_g] = np.minimum(p.h, _OSQP_INF)
@@ -450,8 +457,9 @@ class QpSolver:
         pr_rows = primal_residual(problem._replace(lower=None, upper=None), x) if rows else 0.0
         pr = max(box, pr_rows)
         dr = dual_residual(problem, x, z, y, z_box)
-        dual_scale = 1.0 + float(np.abs(problem.c).max())
-        box_scale = 1.0 + float(np.abs(x).max()) if box == box else 1.0
+        # (plain floats: cheaper than two numpy reductions on a dozen entries)
+        dual_scale = 1.0 + max(map(abs, problem.c.tolist()))
+        box_scale = 1.0 + max(map(abs, x.tolist())) if box == box else 1.0
         # bounds: relative, like the solvers' own stopping rules (the point is projected below)
         if not (
             box <= self.primal_tol * box_scale
