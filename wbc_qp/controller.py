@@ -398,6 +398,16 @@ class WholeBodyController:
             self._slices.append(slice(r, r + t.dim))
             r += t.dim
         self.rows = r
+        # Tasks whose rows are exactly the stance-fixed stack (4.13), in its order, with their
+        # own fill: J needs no copy (see _stack).
+        self._stance_layout = [getattr(type(t), "stance_rows", None) for t in self.tasks] == [
+            slice(0, 3),
+            slice(3, 9),
+            slice(9, 12),
+        ] and all(
+            type(t).fill is base.fill and type(t).fill_velocity is base.fill_velocity
+            for t, base in zip(self.tasks, (ComStackTask, FootStackTask, TorsoStackTask), strict=False)
+        )
         if method == "pinv" and r != nj:
             raise WbcInputError(f"method 'pinv' needs a square stack of {nj} rows, got {r} rows")
         scale = p.priority_scale
@@ -509,8 +519,14 @@ class WholeBodyController:
 
     def _stack(self, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
         """The stacked Jacobian (rows x nj) and commanded velocity (rows,) of the task list."""
-        j = np.empty((self.rows, self.config.nj))
         v = np.empty(self.rows)
+        if self._stance_layout:
+            # The thesis' stack in its own order: J is the stance-fixed stack itself (a new array
+            # each tick), only the velocities are filled.
+            for t, sl in zip(self.tasks, self._slices, strict=True):
+                t.fill_velocity(ctx, v[sl])
+            return ctx.stance.stacked, v
+        j = np.empty((self.rows, self.config.nj))
         for t, sl in zip(self.tasks, self._slices, strict=True):
             t.fill(ctx, j[sl], v[sl])
         return j, v

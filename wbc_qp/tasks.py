@@ -248,7 +248,15 @@ class ComStackTask(StackTask):
     def weights(self, support: str) -> np.ndarray:
         return self.weight
 
+    #: The Jacobian rows are ``ctx.stance.com`` (the controller may take them in place).
+    stance_rows = slice(0, 3)
+
     def fill(self, ctx: TickContext, jacobian: np.ndarray, velocity: np.ndarray) -> None:
+        self.fill_velocity(ctx, velocity)
+        jacobian[:] = ctx.stance.com
+
+    def fill_velocity(self, ctx: TickContext, velocity: np.ndarray) -> None:
+        """The velocity rows of :meth:`fill` alone."""
         t = ctx.targets
         e = t.com_position - ctx.config.com
         velocity[:] = self._k * e if self._k is not None else self.task.gain @ e
@@ -256,7 +264,6 @@ class ComStackTask(StackTask):
             velocity[0:2] = t.com_xy_velocity
         if t.com_velocity is not None:
             velocity += t.com_velocity
-        jacobian[:] = ctx.stance.com
 
 
 class FootStackTask(StackTask):
@@ -294,7 +301,15 @@ class FootStackTask(StackTask):
     def weights(self, support: str) -> np.ndarray:
         return self._w["hold" if support == "double" else "swing"]
 
+    #: The Jacobian rows are ``ctx.stance.foot`` (the controller may take them in place).
+    stance_rows = slice(3, 9)
+
     def fill(self, ctx: TickContext, jacobian: np.ndarray, velocity: np.ndarray) -> None:
+        self.fill_velocity(ctx, velocity)
+        jacobian[:] = ctx.stance.foot
+
+    def fill_velocity(self, ctx: TickContext, velocity: np.ndarray) -> None:
+        """The velocity rows of :meth:`fill` alone."""
         cfg, t = ctx.config, ctx.targets
         p_ref, r_ref = t.foot(ctx.other)
         e = p_ref - cfg.sole_position[ctx.other]
@@ -302,7 +317,6 @@ class FootStackTask(StackTask):
         velocity[3:6] = _angular_command(cfg.sole_rotation[ctx.other], r_ref, self._ko, self.orientation)
         if t.swing_velocity is not None:  # (the walk sends zero in double support)
             velocity += t.swing_velocity
-        jacobian[:] = ctx.stance.foot
 
 
 class TorsoStackTask(StackTask):
@@ -326,11 +340,18 @@ class TorsoStackTask(StackTask):
     def weights(self, support: str) -> np.ndarray:
         return self.weight
 
+    #: The Jacobian rows are ``ctx.stance.torso_angular`` (the controller may take them in place).
+    stance_rows = slice(9, 12)
+
     def fill(self, ctx: TickContext, jacobian: np.ndarray, velocity: np.ndarray) -> None:
+        self.fill_velocity(ctx, velocity)
+        jacobian[:] = ctx.stance.torso_angular
+
+    def fill_velocity(self, ctx: TickContext, velocity: np.ndarray) -> None:
+        """The velocity rows of :meth:`fill` alone."""
         velocity[:] = _angular_command(
             ctx.config.base_rotation, ctx.targets.torso_rotation, self._k, self.task
         )
-        jacobian[:] = ctx.stance.torso_angular
 
 
 class PostureStackTask(StackTask):
