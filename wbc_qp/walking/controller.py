@@ -186,7 +186,8 @@ class WalkingController:
         self, meas: Measurement, support: str, initialise: bool = False
     ) -> tuple[np.ndarray, np.ndarray]:
         """Pinocchio (q, v) of the measurement: base from truth or from the estimator."""
-        w, x, y, z = (float(c) for c in meas.imu_orientation)
+        quat = meas.imu_orientation
+        w, x, y, z = quat.tolist() if type(quat) is np.ndarray else (float(c) for c in quat)
         joints_q = np.asarray(meas.q, dtype=float)
         joints_v = np.asarray(meas.v, dtype=float)
         if self._estimator is not None and not initialise:
@@ -208,9 +209,11 @@ class WalkingController:
         ux, uy, uz = np.asarray(meas.base_linear_velocity, dtype=float).tolist()
         x, y, z = -x, -y, -z
         tx, ty, tz = 2.0 * (y * uz - z * uy), 2.0 * (z * ux - x * uz), 2.0 * (x * uy - y * ux)
-        v[0] = ux + w * tx + (y * tz - z * ty)
-        v[1] = uy + w * ty + (z * tx - x * tz)
-        v[2] = uz + w * tz + (x * ty - y * tx)
+        v[0:3] = (
+            ux + w * tx + (y * tz - z * ty),
+            uy + w * ty + (z * tx - x * tz),
+            uz + w * tz + (x * ty - y * tx),
+        )
         v[3:6] = meas.imu_angular_velocity
         v[6:] = joints_v
         if initialise and self._estimator is not None:
