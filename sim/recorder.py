@@ -41,6 +41,7 @@ class _Decimated:
         self.n = 0
         self.interval = max(1, interval)
         self._calls = 0
+        self._size = n  # rows allocated
 
     def due(self) -> bool:
         """Whether this call records a row (advances the call counter)."""
@@ -50,7 +51,7 @@ class _Decimated:
 
     def row(self) -> int:
         """Index of the next row (room made if needed)."""
-        size = next(iter(self.data.values())).shape[0]
+        size = self._size
         if self.n >= size:
             if size < self.capacity:
                 grow = min(self.capacity, 2 * size)
@@ -58,6 +59,7 @@ class _Decimated:
                     w = np.full((grow, v.shape[1]), np.nan)
                     w[:size] = v
                     self.data[k] = w
+                self._size = grow
             else:
                 half = self.n // 2
                 for v in self.data.values():
@@ -109,8 +111,10 @@ class WalkRecorder:
 
     def tick(self, status: ControllerStatus, tick_ns: int) -> None:
         """Record one control tick (after the controller's update)."""
-        if self._ticks_ns.due():
-            self._ticks_ns.data["ns"][self._ticks_ns.row(), 0] = tick_ns
+        tn = self._ticks_ns
+        if tn.due():
+            i = tn.row()
+            tn.data["ns"][i, 0] = tick_ns
         ph = status.phase
         i_st = 0 if status.stance == "left" else 1
         if ph in _WALK:
