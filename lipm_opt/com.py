@@ -81,8 +81,8 @@ class BoundedCom:
         self._table = np.concatenate(
             [poly.reshape(m1, 12 * dim).T, gains.reshape(m1, 2 * dim).T, -durations[None, :]], axis=0
         )
-        #: The table's columns as lists of floats, for the scalar-time path (built on first use).
-        self._cols: list[list[float]] | None = None
+        #: The table's pieces as floats, for the scalar-time path (built on first use).
+        self._cols: list | None = None
 
     @classmethod
     def from_zmp(
@@ -186,28 +186,41 @@ class BoundedCom:
     def _evaluate_scalar(self, ts: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`evaluate` at one time ``ts`` [s] in plain floats (the per-tick case: the same
         arithmetic as :meth:`_components`, without numpy's per-call cost on a few numbers)."""
-        cols = self._cols
-        if cols is None:
-            cols = self._cols = self._table.T.tolist()
+        pieces = self._cols
+        if pieces is None:
+            pieces = self._cols = self._scalar_pieces()
         k = min(max(bisect.bisect_right(self._knot_list, ts) - 1, 0), self._last)
         s = ts - self._knot_list[k]
-        col = cols[k]
-        d = self.dim
-        c = 3 * d
-        val = [((col[3 * c + i] * s + col[2 * c + i]) * s + col[c + i]) * s + col[i] for i in range(c)]
+        channels, neg_d = pieces[k]
         w = self.omega
-        eu = math.exp(w * (s + col[-1]))
+        eu = math.exp(w * (s + neg_d))
         es = math.exp(-w * s)
         pos, vel, acc = [], [], []
         hw, w2 = 0.5 * w, w * w
-        for j in range(d):
-            xu = val[d + j] + col[4 * c + j] * eu
-            xs = val[2 * d + j] + col[4 * c + d + j] * es
+        for (p0, p1, p2, p3), (u0, u1, u2, u3, ku), (s0, s1, s2, s3, ks) in channels:
+            xu = (((u3 * s + u2) * s + u1) * s + u0) + ku * eu
+            xs = (((s3 * s + s2) * s + s1) * s + s0) + ks * es
             x = 0.5 * (xu + xs)
             pos.append(x)
             vel.append(hw * (xu - xs))
-            acc.append(w2 * (x - val[j]))
+            acc.append(w2 * (x - (((p3 * s + p2) * s + p1) * s + p0)))
         return np.array((pos,)), np.array((vel,)), np.array((acc,))
+
+    def _scalar_pieces(self) -> list:
+        """Per piece, per dimension, the table's coefficients as floats: (p, P_u + K_u, P_s + K_s)
+        powers 0..3 (and the gains), and -D (the scalar path's layout)."""
+        d = self.dim
+        c = 3 * d
+        out = []
+        for col in self._table.T.tolist():
+            channels = []
+            for j in range(d):
+                p = tuple(col[k * c + j] for k in range(4))
+                u = (*(col[k * c + d + j] for k in range(4)), col[4 * c + j])
+                st = (*(col[k * c + 2 * d + j] for k in range(4)), col[4 * c + d + j])
+                channels.append((p, u, st))
+            out.append((channels, col[-1]))
+        return out
 
     def evaluate(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(x_c [m], ẋ_c [m/s], ẍ_c [m/s²]) at absolute times t, each (N, dim) (2.22, 2.9).

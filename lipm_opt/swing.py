@@ -47,7 +47,7 @@ class SwingTrajectory:
         self.landing_yaw = landing_yaw
         self._table = table  # (72, 2)
         self._half = 0.5 * duration
-        self._cols: list[list[float]] | None = None  # the table's columns as lists of floats
+        self._cols: list | None = None  # the table's coefficients as floats (scalar path)
 
     @property
     def touchdown(self) -> float:
@@ -80,21 +80,21 @@ class SwingTrajectory:
         ts = scalar_time(t, self.t0)
         if ts is None:
             return None
-        cols = self._cols
-        if cols is None:
-            cols = self._cols = self._table.T.tolist()
+        pieces = self._cols
+        if pieces is None:  # per piece, per channel the coefficients of powers 0..5
+            pieces = self._cols = [
+                [tuple(col[12 * k + i] for k in range(6)) for i in range(12)]
+                for col in self._table.T.tolist()
+            ]
         half = self._half
         s = min(max(ts - self.t0, 0.0), self.duration)
         piece = 1 if s > half else 0
         sl = s - half * piece
-        col = cols[piece]
+        coefs = pieces[piece]
         out = []
         for i in channels:
-            v = col[60 + i] * sl + col[48 + i]
-            v = v * sl + col[36 + i]
-            v = v * sl + col[24 + i]
-            v = v * sl + col[12 + i]
-            out.append(v * sl + col[i])
+            c0, c1, c2, c3, c4, c5 = coefs[i]
+            out.append((((((c5 * sl + c4) * sl + c3) * sl + c2) * sl + c1) * sl) + c0)
         return out
 
     def evaluate(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -77,3 +77,35 @@ def test_feet_zmp_floats_match_vectorised_form() -> None:
         assert [fl, fr] == ref.normal_force.tolist()
         assert [cl, cr] == ref.contact.tolist()
         assert np.allclose([zx, zy], ref.zmp[:2], rtol=0.0, atol=1e-12)
+
+
+def test_scalar_time_evaluation_matches_the_vectorised_path() -> None:
+    """The per-tick float paths of the LIPM references (CoM, ZMP, swing) against the array path."""
+    from lipm_opt import GaitParameters, plan_step
+
+    gait = GaitParameters(period=0.8, double_support_ratio=0.2, com_height=0.6)
+    plan = plan_step(
+        gait,
+        (0.01, -0.02),
+        (0.05, 0.01),
+        (0.0, 0.08),
+        "left",
+        (0.0, -0.08, 0.0),
+        1.5,
+        swing_yaw=(0.1, 0.3),
+    )
+    times = np.concatenate([np.linspace(1.5, 1.5 + 3.0 * gait.period, 97), [50.0]])
+    pos, vel, acc = plan.com(times)
+    zmp = plan.zmp(times)
+    sp, sv, sa = plan.swing(times)
+    yaw, rate, yacc = plan.swing_yaw(times)
+    for i, t in enumerate(times.tolist()):
+        p1, v1, a1 = plan.com(t)
+        assert np.allclose(p1[0], pos[i], rtol=0.0, atol=1e-13)
+        assert np.allclose(v1[0], vel[i], rtol=0.0, atol=1e-12)
+        assert np.allclose(a1[0], acc[i], rtol=0.0, atol=1e-11)
+        assert np.allclose(plan.zmp(t)[0], zmp[i], rtol=0.0, atol=1e-13)
+        q1, w1, b1 = plan.swing(t)
+        assert np.allclose(np.concatenate([q1[0], w1[0], b1[0]]), np.concatenate([sp[i], sv[i], sa[i]]))
+        y1, r1, c1 = plan.swing_yaw(t)
+        assert np.allclose([y1[0], r1[0], c1[0]], [yaw[i], rate[i], yacc[i]], rtol=0.0, atol=1e-12)

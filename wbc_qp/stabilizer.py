@@ -283,6 +283,16 @@ class ZmpLowPass:
             self.reset(np.array(xs))
         z = self._z
         assert z is not None
+        if len(z) == 1 and len(xs) == 2:  # one section, (x, y): the thesis' filter, unrolled
+            (b0, b1, b2, _, a1, a2), ((z0, z1),) = self._sections[0], z
+            u, v = xs
+            y0 = b0 * u + z0[0]
+            y1 = b0 * v + z0[1]
+            z0[0] = b1 * u - a1 * y0 + z1[0]
+            z0[1] = b1 * v - a1 * y1 + z1[1]
+            z1[0] = b2 * u - a2 * y0
+            z1[1] = b2 * v - a2 * y1
+            return np.array((y0, y1))
         out = []
         for c, y in enumerate(xs):
             for (b0, b1, b2, _, a1, a2), (z0, z1) in zip(self._sections, z, strict=True):
