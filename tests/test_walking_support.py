@@ -57,6 +57,10 @@ def test_hull_margins_degenerate_points_fall_back() -> None:
     # a vertex of the hull is on the boundary
     square = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
     assert hull_margins(square, [[1.0, 1.0], [0.5, 0.5]]) == [0.0, 0.5]
+    nan = hull_margins(square, [[math.nan, 0.5]])[0]
+    assert math.isnan(nan) and math.isnan(
+        polygon_margins(np.array(square), np.array([[math.nan, 0.5]]))[0]
+    )
 
 
 def test_feet_zmp_floats_match_vectorised_form() -> None:

@@ -88,6 +88,9 @@ def hull_margins(points: list[tuple[float, float]], queries: list[tuple[float, f
         edges.append((ax, ay, ex, ey, math.hypot(ex, ey), ex * ex + ey * ey))
     out = []
     for qx, qy in queries:
+        if qx != qx or qy != qy:  # NaN query: NaN margin, as the pairwise form gives
+            out.append(math.nan)
+            continue
         inside = math.inf
         for ax, ay, ex, ey, length, _ in edges:
             # signed distance to the edge line, positive on the hull's (left) side
