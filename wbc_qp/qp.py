@@ -146,8 +146,9 @@ def _box_violation(lower: np.ndarray | None, upper: np.ndarray | None, x: np.nda
     """Max violation of ``lower <= x <= upper`` (NaN for a non-finite x)."""
     if lower is not None and upper is not None:  # (both: the controller's case, one reduction)
         r = float(np.maximum(lower - x, x - upper).max())
-        if r != r:  # NaN in x or a bound
+        if not math.isfinite(r):  # NaN or inf in x (or a NaN bound) makes r NaN or inf
             return float("nan")
+        return max(r, 0.0)
     else:
         r = 0.0
         if lower is not None:
@@ -163,14 +164,15 @@ def dual_residual(
     p: QpProblem, x: np.ndarray, z: np.ndarray | None, y: np.ndarray | None, z_box: np.ndarray | None
 ) -> float:
     """Stationarity residual of the Lagrangian at (x, z, y, z_box)."""
-    g = p.H @ x + p.c
+    g = p.H @ x
+    g += p.c
     if p.G is not None and z is not None and p.G.shape[0]:
         g += p.G.T @ z
     if p.A is not None and y is not None and p.A.shape[0]:
         g += p.A.T @ y
     if z_box is not None:
         g += z_box
-    return float(np.abs(g).max())
+    return float(np.abs(g, out=g).max())
 
 
 def available_solvers() -> list[str]:
@@ -323,6 +325,7 @@ class QpSolver:
         self._last_x: np.ndarray | None = None
         self._last_dual: np.ndarray | None = None
         self._daqp_buffers: dict[tuple[int, int, int], tuple] = {}
+        self._daqp: Any = None  # the daqp module, imported on first use
         if self.native:
             self._backend = self._solve_osqp_native if solver == "osqp" else self._solve_daqp_native
         else:
@@ -364,8 +367,11 @@ class QpSolver:
         return x, found, status, iters, z, y, z_box
 
     def _solve_daqp_native(self, p: QpProblem, n: int, m_g: int, m_a: int) -> tuple:
-        import daqp
+        daqp = self._daqp
+        if daqp is None:
+            import daqp
 
+            self._daqp = daqp
         m = m_g + m_a
         key = (n, m_g, m_a)
         buf = self._daqp_buffers.get(key)
