@@ -41,6 +41,7 @@ class _Decimated:
         self.n = 0
         self.interval = max(1, interval)
         self._calls = 0
+        self._size = n  # rows allocated
 
     def due(self) -> bool:
         """Whether this call records a row (advances the call counter)."""
@@ -50,7 +51,7 @@ class _Decimated:
 
     def row(self) -> int:
         """Index of the next row (room made if needed)."""
-        size = next(iter(self.data.values())).shape[0]
+        size = self._size
         if self.n >= size:
             if size < self.capacity:
                 grow = min(self.capacity, 2 * size)
@@ -58,6 +59,7 @@ class _Decimated:
                     w = np.full((grow, v.shape[1]), np.nan)
                     w[:size] = v
                     self.data[k] = w
+                self._size = grow
             else:
                 half = self.n // 2
                 for v in self.data.values():
@@ -92,6 +94,7 @@ class WalkRecorder:
         max_tick_samples: int = 200_000,
     ) -> None:
         self.plant = plant
+        self._sites = [int(i) for i in plant.sole_site]
         self._log = _Decimated(LOG_COLUMNS, max_log_rows, log_every, expected_ticks // log_every + 2)
         self._ticks_ns = _Decimated({"ns": 1}, max_tick_samples, 1, expected_ticks + 2)
         self._acc = [0.0] * 7  # sums: com xy², com z², zmp f², zmp raw², n, swing², n_swing
@@ -108,8 +111,10 @@ class WalkRecorder:
 
     def tick(self, status: ControllerStatus, tick_ns: int) -> None:
         """Record one control tick (after the controller's update)."""
-        if self._ticks_ns.due():
-            self._ticks_ns.data["ns"][self._ticks_ns.row(), 0] = tick_ns
+        tn = self._ticks_ns
+        if tn.due():
+            i = tn.row()
+            tn.data["ns"][i, 0] = tick_ns
         ph = status.phase
         i_st = 0 if status.stance == "left" else 1
         if ph in _WALK:
@@ -125,8 +130,9 @@ class WalkRecorder:
             a[3] += (zx - px) ** 2 + (zy - py) ** 2
             a[4] += 1
             if status.swing_ref is not None:
-                es = self.plant.data.site_xpos[self.plant.sole_site[1 - i_st]] - status.swing_ref
-                a[5] += float(es @ es)
+                sx, sy, sz = self.plant.data.site_xpos[self._sites[1 - i_st]].tolist()
+                wx, wy, wz = status.swing_ref.tolist()
+                a[5] += (sx - wx) ** 2 + (sy - wy) ** 2 + (sz - wz) ** 2
                 a[6] += 1
         if ph >= int(Phase.START):
             if status.contact.any():  # no foot loaded: the ZMP is undefined (counted apart)
@@ -134,8 +140,8 @@ class WalkRecorder:
                 self.margin_min_filtered = min(self.margin_min_filtered, status.margin_filtered)
             else:
                 self.no_contact_ticks += 1
-        e = status.base_position - self.plant.data.qpos[0:3]
-        err = math.sqrt(float(e @ e))
+        (bx, by, bz), (tx, ty, tz) = status.base_position.tolist(), self.plant.data.qpos[0:3].tolist()
+        err = math.sqrt((bx - tx) ** 2 + (by - ty) ** 2 + (bz - tz) ** 2)
         b = self._base_err
         b[0], b[1], b[2] = max(b[0], err), err, b[2] + err * err
         if self._log.due():

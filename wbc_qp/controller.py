@@ -398,6 +398,16 @@ class WholeBodyController:
             self._slices.append(slice(r, r + t.dim))
             r += t.dim
         self.rows = r
+        # Tasks whose rows are exactly the stance-fixed stack (4.13), in its order, with their
+        # own fill: J needs no copy (see _stack).
+        self._stance_layout = [getattr(type(t), "stance_rows", None) for t in self.tasks] == [
+            slice(0, 3),
+            slice(3, 9),
+            slice(9, 12),
+        ] and all(
+            type(t).fill is base.fill and type(t).fill_velocity is base.fill_velocity
+            for t, base in zip(self.tasks, (ComStackTask, FootStackTask, TorsoStackTask), strict=False)
+        )
         if method == "pinv" and r != nj:
             raise WbcInputError(f"method 'pinv' needs a square stack of {nj} rows, got {r} rows")
         scale = p.priority_scale
@@ -421,6 +431,7 @@ class WholeBodyController:
         self.constraints = cons
         self.zmp_constraint = zmp_constraint
         self.qp = QpSolver(p.solver, p.osqp, p.native_solver, p.primal_tol, p.dual_tol)
+        self._qp_label = f"qp/{self.qp.name}"
         self.fallback_qp = (
             QpSolver(fallback, p.osqp, True, p.primal_tol, p.dual_tol)
             if fallback not in FALLBACKS
@@ -482,6 +493,7 @@ class WholeBodyController:
         self._slack_linear = np.array([c.linear_weight for c in soft], dtype=float)
         self._lower = np.zeros(n)
         self._upper = np.full(n, np.inf)
+        self._damping_eye = self.params.damping * np.eye(nj)
 
     def reset(self) -> None:
         """Forget the previous reference and warm starts; the previous CoM velocity becomes zero."""
@@ -507,8 +519,14 @@ class WholeBodyController:
 
     def _stack(self, ctx: TickContext) -> tuple[np.ndarray, np.ndarray]:
         """The stacked Jacobian (rows x nj) and commanded velocity (rows,) of the task list."""
-        j = np.empty((self.rows, self.config.nj))
         v = np.empty(self.rows)
+        if self._stance_layout:
+            # The thesis' stack in its own order: J is the stance-fixed stack itself (a new array
+            # each tick), only the velocities are filled.
+            for t, sl in zip(self.tasks, self._slices, strict=True):
+                t.fill_velocity(ctx, v[sl])
+            return ctx.stance.stacked, v
+        j = np.empty((self.rows, self.config.nj))
         for t, sl in zip(self.tasks, self._slices, strict=True):
             t.fill(ctx, j[sl], v[sl])
         return j, v
@@ -564,7 +582,7 @@ class WholeBodyController:
             )
             try:
                 qdot = self._solve_qp(self.qp, j, v, w, bounds, ctx)
-                label = f"qp/{self.qp.name}"
+                label = self._qp_label
             except QpSolveError as exc:
                 self.stats.qp_failures += 1
                 self.stats.last_error = str(exc)
@@ -620,7 +638,7 @@ class WholeBodyController:
         jw = j.T * w
         hq = jw @ j
         if p.damping:
-            hq.flat[:: nj + 1] += p.damping
+            hq += self._damping_eye  # μ I (one call; the zeros leave the rest unchanged)
         cq = jw @ v
         np.negative(cq, out=cq)
         g = hg = None

@@ -144,11 +144,17 @@ def primal_residual(p: QpProblem, x: np.ndarray) -> float:
 
 def _box_violation(lower: np.ndarray | None, upper: np.ndarray | None, x: np.ndarray) -> float:
     """Max violation of ``lower <= x <= upper`` (NaN for a non-finite x)."""
-    r = 0.0
-    if lower is not None:
-        r = float((lower - x).max())
-    if upper is not None:
-        r = max(r, float((x - upper).max())) if r == r else r
+    if lower is not None and upper is not None:  # (both: the controller's case, one reduction)
+        r = float(np.maximum(lower - x, x - upper).max())
+        if not math.isfinite(r):  # NaN or inf in x (or a NaN bound) makes r NaN or inf
+            return float("nan")
+        return max(r, 0.0)
+    else:
+        r = 0.0
+        if lower is not None:
+            r = float((lower - x).max())
+        if upper is not None:
+            r = max(r, float((x - upper).max())) if r == r else r
     if not math.isfinite(r) or not math.isfinite(float(x @ x)):
         return float("nan")
     return max(r, 0.0)
@@ -158,14 +164,15 @@ def dual_residual(
     p: QpProblem, x: np.ndarray, z: np.ndarray | None, y: np.ndarray | None, z_box: np.ndarray | None
 ) -> float:
     """Stationarity residual of the Lagrangian at (x, z, y, z_box)."""
-    g = p.H @ x + p.c
+    g = p.H @ x
+    g += p.c
     if p.G is not None and z is not None and p.G.shape[0]:
         g += p.G.T @ z
     if p.A is not None and y is not None and p.A.shape[0]:
         g += p.A.T @ y
     if z_box is not None:
         g += z_box
-    return float(np.abs(g).max())
+    return float(np.abs(g, out=g).max())
 
 
 def available_solvers() -> list[str]:
@@ -190,6 +197,7 @@ class _OsqpWorkspace:
         iu = np.triu_indices(n)
         order = np.lexsort((iu[0], iu[1]))
         self._p_rows, self._p_cols = iu[0][order], iu[1][order]
+        self._p_flat = (self._p_rows * n + self._p_cols).astype(np.intp)  # into H.ravel()
         p_indices = np.concatenate([self._p_rows, [n]]).astype(np.int64)
         p_indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1)), [n * (n + 1) // 2 + 1]]).astype(
             np.int64
@@ -215,10 +223,11 @@ class _OsqpWorkspace:
         self._shape = (n_o, m_o)
         self.settings = settings
         self.solver: osqp.OSQP | None = None
+        self._ext: Any = None
 
     def _fill(self, p: QpProblem) -> None:
         n, m_g, m_a = self.n, self.m_g, self.m_a
-        self._px[:-1] = p.H[self._p_rows, self._p_cols]
+        np.take(p.H, self._p_flat, out=self._px[:-1])
         ax = self._ax[:-1].reshape(n, 1 + m_g + m_a)
         if m_g:
             ax[:, 1 : 1 + m_g] = p.G.T
@@ -226,8 +235,14 @@ class _OsqpWorkspace:
             ax[:, 1 + m_g :] = p.A.T
         self._q[:n] = p.c
         lo, up = self._l, self._u
-        lo[:n] = -_OSQP_INF if p.lower is None else np.maximum(p.lower, -_OSQP_INF)
-        up[:n] = _OSQP_INF if p.upper is None else np.minimum(p.upper, _OSQP_INF)
+        if p.lower is None:
+            lo[:n] = -_OSQP_INF
+        else:
+            np.maximum(p.lower, -_OSQP_INF, out=lo[:n])
+        if p.upper is None:
+            up[:n] = _OSQP_INF
+        else:
+            np.minimum(p.upper, _OSQP_INF, out=up[:n])
         if m_g:
             lo[n : n + m_g] = -_OSQP_INF
             up[n : n + m_g] = np.minimum(p.h, _OSQP_INF)
@@ -251,11 +266,26 @@ class _OsqpWorkspace:
                 u=self._u.copy(),
                 **self.settings.as_osqp_kwargs(),
             )
+            self._ext = getattr(self.solver, "_solver", None) if _OSQP_NEW_NAMES else None
+        elif self._ext is not None:
+            # OSQP 1.x: the extension's own update/solve, as ``OSQP.update``/``OSQP.solve`` call
+            # them (same order, vectors already clipped to +-OSQP_INFTY by ``_fill``) without the
+            # wrapper's per-call bookkeeping (derivative cache, info namespace): ~35 µs a tick.
+            self._ext.update_data_vec(q=self._q, l=self._l, u=self._u)
+            # A = [I; anchor] alone is constant: only P changes then
+            a_x = self._ax if (self.m_g or self.m_a) else None
+            self._ext.update_data_mat(P_x=self._px, P_i=None, A_x=a_x, A_i=None)
         else:
             self.solver.update(Px=self._px, Ax=self._ax, q=self._q, l=self._l, u=self._u)
-        res = self.solver.solve(raise_error=False) if _OSQP_NEW_NAMES else self.solver.solve()
-        info = res.info
-        return res.x[: self.n], res.y[: self.m], str(info.status), int(info.status_val), int(info.iter)
+        ext = self._ext
+        if ext is not None:
+            ext.solve()
+            info, sol = ext.info, ext.solution
+            x, y = sol.x, sol.y
+        else:
+            res = self.solver.solve(raise_error=False) if _OSQP_NEW_NAMES else self.solver.solve()
+            info, x, y = res.info, res.x, res.y
+        return x[: self.n], y[: self.m], str(info.status), int(info.status_val), int(info.iter)
 
 
 class QpSolver:
@@ -295,6 +325,7 @@ class QpSolver:
         self._last_x: np.ndarray | None = None
         self._last_dual: np.ndarray | None = None
         self._daqp_buffers: dict[tuple[int, int, int], tuple] = {}
+        self._daqp: Any = None  # the daqp module, imported on first use
         if self.native:
             self._backend = self._solve_osqp_native if solver == "osqp" else self._solve_daqp_native
         else:
@@ -336,8 +367,11 @@ class QpSolver:
         return x, found, status, iters, z, y, z_box
 
     def _solve_daqp_native(self, p: QpProblem, n: int, m_g: int, m_a: int) -> tuple:
-        import daqp
+        daqp = self._daqp
+        if daqp is None:
+            import daqp
 
+            self._daqp = daqp
         m = m_g + m_a
         key = (n, m_g, m_a)
         buf = self._daqp_buffers.get(key)
@@ -429,8 +463,9 @@ class QpSolver:
         pr_rows = primal_residual(problem._replace(lower=None, upper=None), x) if rows else 0.0
         pr = max(box, pr_rows)
         dr = dual_residual(problem, x, z, y, z_box)
-        dual_scale = 1.0 + float(np.abs(problem.c).max())
-        box_scale = 1.0 + float(np.abs(x).max()) if box == box else 1.0
+        # (plain floats: cheaper than two numpy reductions on a dozen entries)
+        dual_scale = 1.0 + max(map(abs, problem.c.tolist()))
+        box_scale = 1.0 + max(map(abs, x.tolist())) if box == box else 1.0
         # bounds: relative, like the solvers' own stopping rules (the point is projected below)
         if not (
             box <= self.primal_tol * box_scale

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-__all__ = ["polygon_margin", "polygon_margins", "rectangle_margins"]
+__all__ = ["hull_margins", "polygon_margin", "polygon_margins", "rectangle_margins"]
 
 _PAIRS = {k: np.triu_indices(k, 1) for k in (2, 3, 4, 8)}
 
@@ -54,14 +54,76 @@ def polygon_margins(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
     return out
 
 
-def rectangle_margins(corners: np.ndarray, queries: np.ndarray) -> list[float]:
+def hull_margins(points: list[tuple[float, float]], queries: list[tuple[float, float]]) -> list[float]:
+    """:func:`polygon_margins` in plain floats through the hull itself (the per-tick form for the
+    double support's 8 corners, where the pairwise form costs 56 normals).
+
+    The convex hull by Andrew's monotone chain (counter-clockwise, collinear points dropped);
+    inside, the margin is the smallest distance to an edge line, outside minus the distance to the
+    nearest edge segment. Fewer than 3 hull vertices (degenerate points) go to
+    :func:`polygon_margins`.
+    """
+    pts = sorted(set(points))
+
+    def turn(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[tuple[float, float]] = []
+    for pt in pts:
+        while len(lower) >= 2 and turn(lower[-2], lower[-1], pt) <= 0.0:
+            lower.pop()
+        lower.append(pt)
+    upper: list[tuple[float, float]] = []
+    for pt in reversed(pts):
+        while len(upper) >= 2 and turn(upper[-2], upper[-1], pt) <= 0.0:
+            upper.pop()
+        upper.append(pt)
+    hull = lower[:-1] + upper[:-1]
+    if len(hull) < 3:
+        return polygon_margins(np.array(points, dtype=float), np.array(queries, dtype=float)).tolist()
+    edges = []
+    for i, (ax, ay) in enumerate(hull):
+        bx, by = hull[i + 1 - len(hull)]
+        ex, ey = bx - ax, by - ay
+        edges.append((ax, ay, ex, ey, math.hypot(ex, ey), ex * ex + ey * ey))
+    out = []
+    for qx, qy in queries:
+        if qx != qx or qy != qy:  # NaN query: NaN margin, as the pairwise form gives
+            out.append(math.nan)
+            continue
+        inside = math.inf
+        for ax, ay, ex, ey, length, _ in edges:
+            # signed distance to the edge line, positive on the hull's (left) side
+            d = (ex * (qy - ay) - ey * (qx - ax)) / length
+            if d < inside:
+                inside = d
+        if inside >= 0.0:
+            out.append(inside)
+            continue
+        best = math.inf
+        for ax, ay, ex, ey, _, e2 in edges:
+            rx, ry = qx - ax, qy - ay
+            u = min(max((rx * ex + ry * ey) / e2, 0.0), 1.0)
+            dist = math.hypot(rx - u * ex, ry - u * ey)
+            if dist < best:
+                best = dist
+        out.append(-best)
+    return out
+
+
+def rectangle_margins(corners: np.ndarray | list, queries: np.ndarray | list) -> list[float]:
     """:func:`polygon_margins` for a rectangle given by its corners (4, 2) in the order
     (+x, +y), (-x, +y), (-x, -y), (+x, -y) of its own axes (the single-support foot box).
 
     In the rectangle's frame, inside: min(a - |u|, b - |v|); outside: minus the distance
-    hypot(max(|u| - a, 0), max(|v| - b, 0)). Plain floats: the common case of every tick.
+    hypot(max(|u| - a, 0), max(|v| - b, 0)). Plain floats: the common case of every tick
+    (``corners`` and ``queries`` may also be nested lists of floats).
     """
-    (x0, y0), (x1, y1), (x2, y2), _ = corners.tolist()
+    if isinstance(corners, np.ndarray):
+        corners = corners.tolist()
+    if isinstance(queries, np.ndarray):
+        queries = queries.tolist()
+    (x0, y0), (x1, y1), (x2, y2), _ = corners
     ax, ay = x0 - x1, y0 - y1  # 2a along the box x axis
     bx, by = x1 - x2, y1 - y2  # 2b along the box y axis
     la, lb = math.hypot(ax, ay), math.hypot(bx, by)
@@ -69,7 +131,7 @@ def rectangle_margins(corners: np.ndarray, queries: np.ndarray) -> list[float]:
     cx, cy = 0.5 * (x0 + x2), 0.5 * (y0 + y2)
     a, b = 0.5 * la, 0.5 * lb
     out = []
-    for qx, qy in queries.tolist():
+    for qx, qy in queries:
         u = abs(ax * (qx - cx) + ay * (qy - cy)) - a
         v = abs(bx * (qx - cx) + by * (qy - cy)) - b
         if u <= 0.0 and v <= 0.0:
