@@ -108,6 +108,7 @@ from wbc_qp.walking import (
     polygon_margins,
     rectangle_margins,
 )
+from wbc_qp.walking.stepping import stepping_limits
 
 __all__ = [
     "MAX_TURN_PER_STEP",
@@ -338,6 +339,7 @@ def walking_robot(desc: Any, pin_model: Any, plant: MujocoPlant) -> WalkingRobot
         servo_kp=plant.servo_kp(),
         velocity_limits=np.array([desc.velocity_limits[n] for n in names]),
         max_turn_per_step=_turn_limit(desc),
+        stepping_limits=stepping_limits(desc),
     )
 
 
@@ -512,6 +514,8 @@ class WalkSimulation:
         metrics = self.recorder.metrics()
         metrics["qp_fallbacks"] = int(ctrl.wbc.stats.fallbacks)
         metrics["qp_failures"] = int(ctrl.wbc.stats.qp_failures)
+        metrics["replans"] = int(ctrl.replans)
+        metrics["replans_infeasible"] = int(ctrl.replans_infeasible)
         end = ep.end_time if ep.end_time is not None else plant.time
         com = plant.com()
         if ctrl.walk_start_x is not None:

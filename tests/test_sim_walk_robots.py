@@ -35,3 +35,34 @@ def test_talos_walks_and_stops(talos_walk) -> None:  # type: ignore[no-untyped-d
     assert rep.metrics["com_rms_xy"] < 6e-3  # m (about 4 mm measured over 10 steps)
     for r in rep.steps:  # MuJoCo's landed sole against the planned landing
         assert np.linalg.norm(np.subtract(r["landing"], r["planned_landing"])) < 0.03
+
+
+def test_feedback_stepping_parameters_are_checked() -> None:
+    from sim.walk import WalkParameterError, WalkParameters
+
+    for kw, name in (
+        ({"feedback_rate": -1.0}, "feedback_rate"),
+        ({"feedback_rate": 2000.0}, "feedback_rate"),
+        ({"feedback_rate": 50.0, "replan": False}, "feedback_rate"),
+        ({"feedback_free_time": 1}, "feedback_free_time"),
+    ):
+        with pytest.raises(WalkParameterError, match=name):
+            WalkParameters(**kw)
+
+
+def test_feedback_stepping_limits_come_from_the_description() -> None:
+    """The walk's stepping limits are the description's leg geometry (wbc_qp.walking.stepping),
+    measured here independently with Pinocchio: the reach of a stretched leg from the hip."""
+    import pinocchio as pin
+
+    sim = WalkSimulation(walk_parameters("legs", steps=1, feedback_rate=50.0))
+    lim, desc = sim.robot.stepping_limits, sim.description
+    model = desc.build_pinocchio()
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, desc.home_configuration(model))
+    hip = data.oMi[model.getJointId(desc.legs["left"][2])].translation  # hip pitch
+    sole = data.oMf[model.getFrameId(desc.pin_sole_frames["left"])].translation
+    h = hip[2] - sole[2]
+    reach = 0.8 * np.sqrt(desc.leg_length**2 - h**2)
+    assert lim.step_forward == pytest.approx(2.0 * reach, rel=1e-6)
+    assert lim.step_backward == pytest.approx(reach, rel=1e-6)

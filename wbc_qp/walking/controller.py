@@ -37,6 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from lipm_opt import GaitParameters, StepPlan, plan_step, plan_stop, quintic_swing
+from lipm_opt.feedback import Replanner, SteppingLimits
 from lipm_opt.reference import LipmReference, hold_reference, start_reference
 from lipm_opt.replan import HeadingPlan, plan_in_heading
 
@@ -185,6 +186,20 @@ class WalkingController:
         self.finished = False
         #: One record per planned step (plan and touchdown), in order.
         self.step_records: list[dict[str, Any]] = []
+        # Feedback stepping (beyond the thesis): the current step replanned during its single
+        # support at ``feedback_rate`` from the measured CoM (lipm_opt.feedback.Replanner).
+        self._replanner: Replanner | None = None
+        self._replan_every = math.inf
+        self._next_replan = math.inf
+        self.step_end = math.inf
+        self._stance_zmp = np.zeros(2)
+        #: Replans made / replans whose plan could not meet the boundedness condition in bounds.
+        self.replans = 0
+        self.replans_infeasible = 0
+        if p.feedback_rate > 0.0:
+            limits = robot.stepping_limits if robot.stepping_limits is not None else SteppingLimits()
+            self._replanner = Replanner(self.walk_gait, limits)
+            self._replan_every = 1.0 / p.feedback_rate
         self.walk_start_x: float | None = None
         self.status = ControllerStatus(stance=self.stance)
         self._command = JointCommand(cfg.q[7:].copy(), self._scale.copy())
@@ -401,6 +416,10 @@ class WalkingController:
             self.phase = Phase.SINGLE
         self.step_t0 = t
         self.touchdown_time = t + (self.swing.duration if self.swing is not None else p.swing_duration)
+        #: End of the current step (its double support) [s].
+        self.step_end = t + self.reference.duration
+        self._stance_zmp = stance_xy
+        self._next_replan = t + self._replan_every if self.phase == Phase.SINGLE else math.inf
         if self.walk_start_x is None:
             self.walk_start_x = float(com[0])
         shift = (
@@ -426,6 +445,33 @@ class WalkingController:
             record["heading"] = self.heading[self.stance]
             record["landing_yaw"] = self.heading[_other(self.stance)]
         self.step_records.append(record)
+
+    def _replan(self, t: float, com: np.ndarray, vcom: np.ndarray) -> None:
+        """Feedback stepping: the rest of the current step replanned from the measured CoM (the
+        landing, and with ``feedback_free_time`` the touchdown time; the swing retargeted from its
+        reference's position, velocity and acceleration now)."""
+        assert self._replanner is not None
+        self._next_replan += self._replan_every
+        remaining = self.touchdown_time - t
+        if remaining <= self._replanner.limits.min_remaining_time:
+            return  # too close to touchdown: the landing stays
+        sp, sv, sa = self.swing.evaluate(t)
+        plan = self._replanner.replan(
+            t, com[:2], vcom[:2], self.reference.zmp(t)[0], self._stance_zmp, self.stance,
+            remaining, t - self.step_t0, sp[0], sv[0], sa[0],
+            free_time=self.params.feedback_free_time,
+        )  # fmt: skip
+        self.replans += 1
+        if not plan.feasible:
+            self.replans_infeasible += 1
+        self.reference = plan
+        self.swing = plan.swing_trajectory
+        self.touchdown_time = plan.touchdown
+        self.step_end = self.step_t0 + plan.period
+        rec = self.step_records[-1]
+        rec["replans"] = rec.get("replans", 0) + 1
+        rec["replanned_landing"] = [float(v) for v in plan.landing[:2]]
+        rec["feasible"] = bool(rec["feasible"] and plan.feasible)
 
     def _plan_turned(
         self,
@@ -501,12 +547,12 @@ class WalkingController:
             swing_side = 1 - SIDES.index(self.stance)
             early = (
                 p.touchdown_detection
-                and s >= p.touchdown_min_fraction * self.swing.duration
+                and s >= p.touchdown_min_fraction * (self.touchdown_time - self.step_t0)
                 and float(normal[swing_side]) > p.touchdown_force
             )
             if t >= self.touchdown_time - 1e-9 or early:
                 self._begin_double(t)
-        if self.phase.double_support_of_step and t >= self.step_t0 + self.reference.duration - 1e-9:
+        if self.phase.double_support_of_step and t >= self.step_end - 1e-9:
             if self.phase == Phase.DOUBLE:
                 self.steps_completed += 1
                 if p.stop or self.step_index + 1 < p.steps:
@@ -556,6 +602,8 @@ class WalkingController:
 
         if not self._advance_phase(t, com, vcom, (fz_l, fz_r)):
             return self._finish()
+        if self.phase == Phase.SINGLE and t >= self._next_replan - 1e-9:
+            self._replan(t, com, vcom)
 
         # --- references
         ref = self.reference

@@ -99,6 +99,12 @@ class WalkingParameters:
         the last ``start_transfer`` [s] of which moves the ZMP onto the stance foot; ``stop`` (the
         stop step and ``hold_time`` [s] standing afterwards); ``stop_policy``;
         ``stop_step_length`` [m] forward landing of the stop step (default d_ss + Δx).
+    Feedback stepping (beyond the thesis, issue 11)
+        ``feedback_rate`` [Hz]: 0 plans each step once at its start (4.3.1.1); > 0 replans the
+        current step during its single support at this rate from the measured CoM
+        (:class:`lipm_opt.feedback.Replanner`: the landing within the robot's stepping limits,
+        recovery over several steps when one cannot capture the state, the swing retargeted);
+        ``feedback_free_time`` replans the remaining step time too.
     Base state
         ``base_state`` ``"truth"`` (the plant's base pose and velocity, as a simulator gives them)
         or ``"estimated"`` (:class:`wbc_qp.walking.BaseStateEstimator`: IMU orientation and
@@ -124,6 +130,8 @@ class WalkingParameters:
     velocity_policy: str = "thesis"
     n_preview: int = _GAIT.n_preview
     turn_per_step: float = 0.0
+    feedback_rate: float = 0.0
+    feedback_free_time: bool = False
     base_state: str = "truth"
     base_angular_velocity: str = "gyro"
     step_length_bounds: tuple[float, float] | None = None
@@ -205,6 +213,16 @@ class WalkingParameters:
         check_number("landing_lag", self.landing_lag, 0.0, 1.0, "s")
         check_number("touchdown_min_fraction", self.touchdown_min_fraction, 0.0, 1.0)
         check_number("touchdown_force", self.touchdown_force, 0.0, 1000.0, "N")
+        check_number("feedback_rate", self.feedback_rate, 0.0, self.control_rate, "Hz")
+        if self.feedback_rate > 0.0 and (not self.replan or self.turn_per_step != 0.0):
+            raise WalkingParameterError(
+                "feedback_rate must be 0 with replan False or a turning walk (feedback stepping "
+                f"plans straight steps), got {self.feedback_rate!r}"
+            )
+        if not isinstance(self.feedback_free_time, bool):
+            raise WalkingParameterError(
+                f"feedback_free_time must be True or False, got {self.feedback_free_time!r}"
+            )
         check_number("contact_threshold", self.contact_threshold, 0.0, 1000.0, "N")
         check_number("settle_time", self.settle_time, 0.0, 10.0, "s")
         check_number("start_duration", self.start_duration, 0.2, 10.0, "s")

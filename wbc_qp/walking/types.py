@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from lipm_opt.feedback import SteppingLimits
+
 from ..configuration import SIDES
 from ..exceptions import WbcInputError
 from ..zmp_constraint import FootRectangle
@@ -111,6 +113,8 @@ class WalkingRobot:
         max_turn_per_step: largest heading change per step [rad] the hips allow.
         ankle_joints: indices (into the 12) of each leg's ankle pitch and roll joints (the
             last two joints above the sole), softened at landing (4.3.1.5).
+        stepping_limits: reach, cross-over, swing-speed and timing bounds of feedback stepping
+            (:func:`wbc_qp.walking.stepping.stepping_limits` of a description; None: defaults).
     """
 
     model: pin.Model
@@ -121,6 +125,7 @@ class WalkingRobot:
     velocity_limits: np.ndarray
     max_turn_per_step: float
     ankle_joints: dict[str, np.ndarray] = field(default_factory=dict)
+    stepping_limits: SteppingLimits | None = None
 
     def __post_init__(self) -> None:
         m = self.model
