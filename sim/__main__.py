@@ -13,6 +13,7 @@ import sys
 
 #: Modules providing a subcommand each (``add_parser(subparsers)``), in help order.
 SUBCOMMANDS: tuple[str, ...] = ("sim.stand", "sim.walk", "sim.bench", "sim.push", "sim.robots.cli")
+SUBCOMMANDS += ("sim.sweep.cli",)
 
 
 def build_parser() -> argparse.ArgumentParser:
