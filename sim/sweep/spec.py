@@ -90,7 +90,7 @@ class Run:
 
     ``axes`` (the grid values of the run), ``sample`` (its random draw, with its index) and
     ``labels`` (free, e.g. a benchmark's scenario name) are carried into its row; the run's
-    :attr:`key` depends on what is simulated only.
+    :attr:`key` depends on what is simulated (and the sample index) only.
     """
 
     params: WalkParameters
@@ -114,8 +114,10 @@ class Run:
 
     @property
     def key(self) -> str:
-        """The run key (:func:`run_key` of :meth:`payload`)."""
-        return run_key(self.payload())
+        """The run key: :func:`run_key` of :meth:`payload` and the sample's index (two draws
+        of a random sample may give the same walk; they stay two runs)."""
+        index = None if self.sample is None else self.sample.get("index")
+        return run_key({**self.payload(), "sample": index})
 
 
 def _table(data: dict[str, Any], key: str, where: str) -> dict[str, Any]:
