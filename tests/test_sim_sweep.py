@@ -189,6 +189,7 @@ def test_torn_last_line_is_dropped_and_reported(tmp_path: Path) -> None:
     assert [r["key"] for r in ResultsFile(path).read()] == ["a", "b", "d"]
 
 
+@pytest.mark.filterwarnings("ignore:Port .* is already in use")
 def test_dask_local_cluster_gives_the_pool_rows(spec_file: Path, pool_file: Path) -> None:
     distributed = pytest.importorskip("distributed")
     import logging

@@ -37,6 +37,7 @@ import socket
 import sys
 import time
 import traceback
+import warnings
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures import as_completed as futures_completed
@@ -92,8 +93,11 @@ def _single_thread() -> None:
         os.environ.setdefault(var, "1")
 
 
-def execute(run: Run, spec: dict[str, str] | None = None) -> dict[str, Any]:
-    """Run one walk (in a worker) and return its row; an exception becomes an error row."""
+def execute(run: Run, spec: dict[str, str] | None = None, step_records: bool = False) -> dict[str, Any]:
+    """Run one walk (in a worker) and return its row; an exception becomes an error row.
+
+    ``step_records`` keeps the walk's per-step records (``outcome["step_records"]``, as in
+    :meth:`sim.walk.WalkReport.summary`); by default they are dropped to keep rows small."""
     from sim.push import PushSimulation
     from sim.sweep.perturb import apply_perturbation
     from sim.walk import WalkSimulation
@@ -137,8 +141,9 @@ def execute(run: Run, spec: dict[str, str] | None = None) -> dict[str, Any]:
             )
             extra = {"survived": bool(survived)}
         summary = report.summary()
-        for k in ("parameters", "step_records"):
-            summary.pop(k, None)
+        summary.pop("parameters", None)
+        if not step_records:
+            summary.pop("step_records", None)
         for k in TIMING_KEYS:
             timing[k] = summary.pop(k, None)
         row["outcome"] = {**extra, **summary}
@@ -209,12 +214,14 @@ class ResultsFile:
 
 
 # ------------------------------------------------------------------------------------ engines
-def _local_pool(pending: list[Run], spec: dict[str, str], workers: int) -> Iterator[tuple[Run, Any]]:
+def _local_pool(
+    pending: list[Run], spec: dict[str, str], workers: int, steps: bool
+) -> Iterator[tuple[Run, Any]]:
     """(run, row or exception) as they finish, on a spawn process pool."""
     with ProcessPoolExecutor(
         max_workers=workers, mp_context=get_context("spawn"), initializer=_single_thread
     ) as pool:
-        futures = {pool.submit(execute, run, spec): run for run in pending}
+        futures = {pool.submit(execute, run, spec, steps): run for run in pending}
         try:
             for fut in futures_completed(futures):
                 try:
@@ -244,14 +251,16 @@ def connect_dask(address: str, workers: int) -> tuple[Any, Any]:
     distributed = _import_dask()
     if address == "local":
         _single_thread()  # inherited by the worker processes
-        cluster = distributed.LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-        )
+        with warnings.catch_warnings():  # the scheduler's HTTP port (no dashboard) may be taken
+            warnings.filterwarnings("ignore", message="Port .* is already in use")
+            cluster = distributed.LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
         return distributed.Client(cluster), cluster
     try:
         return distributed.Client(address, timeout=10), None
@@ -259,9 +268,11 @@ def connect_dask(address: str, workers: int) -> tuple[Any, Any]:
         raise SweepError(f"--dask {address}: cannot reach the scheduler within 10 s ({exc})") from None
 
 
-def _dask(pending: list[Run], spec: dict[str, str], client: Any) -> Iterator[tuple[Run, Any]]:
+def _dask(
+    pending: list[Run], spec: dict[str, str], client: Any, steps: bool
+) -> Iterator[tuple[Run, Any]]:
     distributed = _import_dask()
-    futures = {client.submit(execute, run, spec, pure=False): run for run in pending}
+    futures = {client.submit(execute, run, spec, steps, pure=False): run for run in pending}
     try:
         for fut in distributed.as_completed(list(futures)):
             try:
@@ -297,10 +308,12 @@ def run_sweep(
     out: str | os.PathLike[str] | None = None,
     progress: bool = True,
     spec: dict[str, str] | None = None,
+    step_records: bool = False,
 ) -> SweepOutcome:
     """Run ``runs`` (see the module docstring); rows in run order, resumed from ``out``.
 
-    ``spec`` ({"name", "hash"}) is copied into every row. Runs whose worker died or whose
+    ``spec`` ({"name", "hash"}) is copied into every row; ``step_records`` keeps the walks'
+    per-step records in the rows (see :func:`execute`). Runs whose worker died or whose
     engine failed are not written (``lost``, their messages) and run again on the next call.
     Raises SweepError for duplicate run keys, a bad ``workers`` or an unreachable scheduler.
     """
@@ -335,7 +348,12 @@ def run_sweep(
         client, cluster = connect_dask(dask, workers)  # before the bar: a bad address is one error
     try:
         if pending:
-            _run(pending, spec, workers, client, progress, results, done, order, outcome)
+            engine = (
+                _local_pool(pending, spec, workers, step_records)
+                if client is None
+                else _dask(pending, spec, client, step_records)
+            )
+            _run(engine, len(pending), spec, progress, results, done, order, outcome)
     finally:
         if client is not None:
             client.close()
@@ -350,10 +368,9 @@ def run_sweep(
 
 
 def _run(
-    pending: list[Run],
+    engine: Iterator[tuple[Run, Any]],
+    total: int,
     spec: dict[str, str],
-    workers: int,
-    client: Any,
     progress: bool,
     results: ResultsFile | None,
     done: dict[str, dict[str, Any]],
@@ -362,10 +379,9 @@ def _run(
 ) -> None:
     from tqdm import tqdm
 
-    engine = _local_pool(pending, spec, workers) if client is None else _dask(pending, spec, client)
     fell = 0
     with tqdm(
-        total=len(pending),
+        total=total,
         unit="walk",
         disable=not progress,
         desc=spec.get("name", "sweep"),
