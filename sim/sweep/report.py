@@ -8,7 +8,8 @@ smallest raw ZMP margin [mm] and the most frequent fall cause. :func:`write_plot
 * survival maps: for two numeric axes (e.g. push force × phase, period × double-support ratio)
   the survived fraction per cell, annotated with the mean steps completed, one panel per value
   of the remaining grid axes (e.g. per push direction);
-* CoM/ZMP RMS [mm] against each numeric axis or sampled key (every run a point, falls marked).
+* CoM/ZMP RMS [mm] against each numeric axis or sampled key (every run a point, falls marked),
+  and for a sampled key the survived fraction in up to 8 quantile bins of its draws.
 
 All outputs are written atomically (temporary file + ``os.replace``).
 """
@@ -236,12 +237,15 @@ def write_plots(rows: Sequence[dict[str, Any]], directory: str | Path) -> list[P
         files.append(_save(fig, out / f"survival_{_slug(k)}.png"))
         plt.close(fig)
     # RMS against every numeric axis / sampled key.
-    for k in [*numeric, *[s for s in sample_keys(ok) if _numeric(ok, s)]]:
-        fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.5))
+    sampled = [s for s in sample_keys(ok) if _numeric(ok, s)]
+    for k in [*numeric, *sampled]:
+        fig, axes = plt.subplots(
+            1, 3 if k in sampled else 2, figsize=(14.0 if k in sampled else 9.5, 3.5)
+        )
         x = np.array([value_of(r, k) for r in ok], dtype=float)
         fell = np.array([r["outcome"]["fell"] for r in ok])
         for ax, metric, label in zip(
-            axes, ("com_rms_xy", "zmp_rms_xy"), ("CoM RMS xy [mm]", "ZMP RMS xy [mm]"), strict=True
+            axes[:2], ("com_rms_xy", "zmp_rms_xy"), ("CoM RMS xy [mm]", "ZMP RMS xy [mm]"), strict=True
         ):
             y = np.array(
                 [np.nan if r["outcome"].get(metric) is None else 1e3 * r["outcome"][metric] for r in ok]
@@ -253,6 +257,17 @@ def write_plots(rows: Sequence[dict[str, Any]], directory: str | Path) -> list[P
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
+        if k in sampled:  # random draws: the survived fraction in (up to) 8 quantile bins
+            edges = np.unique(np.quantile(x, np.linspace(0.0, 1.0, 9)))
+            idx = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, max(len(edges) - 2, 0))
+            surv = np.array([r["outcome"]["survived"] for r in ok], dtype=float)
+            mids = [x[idx == i].mean() for i in range(len(edges) - 1) if (idx == i).any()]
+            frac = [surv[idx == i].mean() for i in range(len(edges) - 1) if (idx == i).any()]
+            axes[2].plot(mids, frac, "o-")
+            axes[2].set_ylim(-0.05, 1.05)
+            axes[2].set_xlabel(f"{k} (bin means)")
+            axes[2].set_ylabel("survived fraction")
+            axes[2].grid(alpha=0.3)
         fig.tight_layout()
         files.append(_save(fig, out / f"rms_vs_{_slug(k)}.png"))
         plt.close(fig)
