@@ -17,7 +17,7 @@ import pytest
 
 from sim.__main__ import main as sim_main
 from sim.sweep import Perturbation, ResultsFile, Run, SpecError, load_spec, parse_spec, run_sweep
-from sim.sweep.runner import execute, without_timing
+from sim.sweep.runner import execute, walk_summary, without_timing
 from sim.walk import WalkParameters
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -166,17 +166,33 @@ def test_default_path_does_not_import_dask() -> None:
 
 
 # --------------------------------------------------------------------------------- runner
-def test_a_raising_run_is_a_row_with_its_error(tmp_path: Path) -> None:
-    run = Run(WalkParameters(**SHORT), perturbation=Perturbation(body_mass_scale={"torso": 1.1}))
-    row = execute(run, {"name": "e", "hash": "0"})
+def test_a_raising_run_is_a_row_and_pool_rows_equal_serial_walks(tmp_path: Path) -> None:
+    bad = Run(WalkParameters(**SHORT), perturbation=Perturbation(body_mass_scale={"torso": 1.1}))
+    row = execute(bad, {"name": "e", "hash": "0"})
     assert row["status"] == "error" and row["outcome"] is None
     assert row["error"].startswith("PerturbationError: body_mass_scale: no body named 'torso'")
+    params = WalkParameters(**SHORT, control_rate=250.0, ft_force_noise=1.0, seed=3)
+    good = Run(params, perturbation=Perturbation(mass_scale=1.1), index=1)
     out = tmp_path / "err.jsonl"
-    outcome = run_sweep([run], workers=1, out=out, progress=False)
-    assert outcome.errors == 1 and outcome.ran == 1 and not outcome.lost
-    assert without_timing(_rows(out)[0]) == without_timing({**row, "spec": {}})
-    again = run_sweep([run], workers=1, out=out, progress=False)  # not retried: it would raise again
-    assert again.ran == 0 and again.skipped == 1 and len(_rows(out)) == 1
+    outcome = run_sweep([bad, good], workers=1, out=out, progress=False, step_records=True)
+    assert outcome.errors == 1 and outcome.ran == 2 and not outcome.lost
+    rows = _rows(out)
+    assert without_timing(rows[0]) == without_timing({**row, "spec": {}})
+    # The pool's walk is the serial walk (same perturbed plant), timings aside.
+    from sim.sweep import apply_perturbation
+    from sim.walk import WalkSimulation
+
+    sim = WalkSimulation(params)
+    apply_perturbation(sim, Perturbation(mass_scale=1.1))
+    serial = json.loads(json.dumps(sim.run().summary()))
+    pooled = walk_summary(rows[1])
+    timing = ("wall_time", "real_time_factor", "tick_us_median", "tick_us_p90")
+    assert {k: v for k, v in pooled.items() if k not in timing} == {
+        k: v for k, v in serial.items() if k not in timing
+    }
+    assert rows[1]["outcome"]["survived"] == (not serial["fell"] and serial["stopped"])
+    again = run_sweep([bad, good], workers=1, out=out, progress=False)  # nothing is run again
+    assert again.ran == 0 and again.skipped == 2 and len(_rows(out)) == 2
 
 
 def test_torn_last_line_is_dropped_and_reported(tmp_path: Path) -> None:

@@ -16,7 +16,14 @@ Public API::
 
 from sim.sweep.errors import PerturbationError, SpecError, SweepError
 from sim.sweep.perturb import Perturbation, apply_perturbation
-from sim.sweep.runner import ResultsFile, SweepOutcome, execute, run_sweep, without_timing
+from sim.sweep.runner import (
+    ResultsFile,
+    SweepOutcome,
+    execute,
+    run_sweep,
+    walk_summary,
+    without_timing,
+)
 from sim.sweep.spec import Run, SweepSpec, load_spec, parse_spec
 
 __all__ = [
@@ -33,5 +40,6 @@ __all__ = [
     "load_spec",
     "parse_spec",
     "run_sweep",
+    "walk_summary",
     "without_timing",
 ]

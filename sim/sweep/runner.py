@@ -57,6 +57,7 @@ __all__ = [
     "execute",
     "package_versions",
     "run_sweep",
+    "walk_summary",
     "without_timing",
 ]
 
@@ -86,6 +87,22 @@ def package_versions() -> dict[str, str]:
 def without_timing(row: dict[str, Any]) -> dict[str, Any]:
     """The row without its ``timing`` (what must be identical whatever the engine)."""
     return {k: v for k, v in row.items() if k != "timing"}
+
+
+def walk_summary(row: dict[str, Any]) -> dict[str, Any]:
+    """The walk's :meth:`sim.walk.WalkReport.summary` rebuilt from an ``ok`` row (its outcome
+    without the sweep's ``survived`` and push fields, its timings, its parameters): what
+    ``sim bench`` writes per walk. ``step_records`` only if the sweep kept them."""
+    if row.get("status") != "ok":
+        raise SweepError(
+            f"run {row.get('index')}: an error row has no walk summary ({row.get('error')})"
+        )
+    push = {"survived", "push_applied", "push_start", "push_end", "impulse"}
+    out = {k: v for k, v in row["outcome"].items() if k not in push and k != "step_records"}
+    out.update({k: row["timing"][k] for k in TIMING_KEYS}, parameters=row["parameters"])
+    if "step_records" in row["outcome"]:
+        out["step_records"] = row["outcome"]["step_records"]
+    return out
 
 
 def _single_thread() -> None:
