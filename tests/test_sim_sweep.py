@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+import zlib
 from pathlib import Path
 
 import pytest
@@ -93,9 +94,13 @@ def test_grids_lists_and_seeded_samples_expand_as_specified() -> None:
     assert r.params.period == pytest.approx(1.2) and r.perturbation.com_offset == (0.0, 0.01, 0.0)
     import numpy as np
 
-    expected = np.random.default_rng(3).integers(0, 2, 4)  # the documented generator and order
+    # The documented generator of the key; more samples keep the first ones.
+    expected = np.random.default_rng([3, zlib.crc32(b"push.direction")]).integers(0, 2, 4)
     assert [s.sample["push.direction"] for s in runs[:4]] == [["x", "y"][i] for i in expected]
     assert len({x.key for x in runs}) == len(runs)  # equal draws stay distinct runs
+    more = parse_spec({**spec.normalised(), "random": {
+        "count": 6, "seed": 3, "axes": {"push.direction": {"choice": ["x", "y"]}}}})  # fmt: skip
+    assert {r.key for r in runs} < {r.key for r in more.runs()}
     # The hash ignores the description; it changes with any hashed value.
     again = parse_spec({**spec.normalised(), "description": "other", "random": {
         "count": 4, "seed": 3, "axes": {"push.direction": {"choice": ["x", "y"]}}}})  # fmt: skip

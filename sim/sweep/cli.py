@@ -9,7 +9,8 @@
 Every input (the spec and all its runs, the flags, the output paths, the Dask scheduler) is
 checked before the first walk: a bad one is ONE line on stderr and exit status 2. Exit status 0
 when every run of the spec has a row without error, 1 if a run raised (an error row) or was lost
-(a worker died; re-run the same command to resume). Falls are results, not errors.
+(a worker died; re-run the same command to resume), 130 when interrupted (Ctrl-C; the rows
+written so far are kept). Falls are results, not errors.
 """
 
 from __future__ import annotations
@@ -149,6 +150,10 @@ def main(args: argparse.Namespace) -> int:
     except _Bad as exc:
         print(f"error: sweep: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("sweep: interrupted; the rows written so far are kept: run the same command to resume",
+              file=sys.stderr)  # fmt: skip
+        return 130
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:

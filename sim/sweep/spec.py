@@ -46,6 +46,7 @@ import itertools
 import json
 import math
 import sys
+import zlib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -234,10 +235,12 @@ class RandomAxes:
     axes: dict[str, tuple[str, list[Any]]]
 
     def draw(self) -> list[dict[str, Any]]:
-        """The samples in order (a NumPy ``default_rng(seed)``, one key after the other)."""
-        rng = np.random.default_rng(self.seed)
+        """The samples in order. Each key draws from its own NumPy generator,
+        ``default_rng([seed, crc32(key)])``, so raising ``count`` keeps the earlier samples (a
+        re-run only runs the new ones) and adding or removing a key leaves the others' draws."""
         cols: dict[str, list[Any]] = {}
         for key, (dist, args) in self.axes.items():
+            rng = np.random.default_rng([self.seed, zlib.crc32(key.encode())])
             if dist == "uniform":
                 cols[key] = [float(x) for x in rng.uniform(args[0], args[1], self.count)]
             elif dist == "integers":
