@@ -97,7 +97,8 @@ def _run(args: argparse.Namespace) -> int:
             path = Path(args.report)
             if not path.is_file():
                 raise _Bad(f"--report {args.report}: no such file")
-            rows = ResultsFile(path).read()
+            results = ResultsFile(path)
+            rows = results.read()
             if not rows:
                 raise _Bad(f"--report {args.report}: no rows")
             from sim.sweep.report import group_rows
@@ -106,7 +107,8 @@ def _run(args: argparse.Namespace) -> int:
             args.plots = plots
             _report(rows, args, by)
             hashes = sorted({r.get("spec", {}).get("hash", "?") for r in rows})
-            print(f"{len(rows)} rows from {len(hashes)} spec(s) ({', '.join(hashes)})")
+            torn = f"; {results.dropped} torn last line ignored" if results.dropped else ""
+            print(f"{len(rows)} rows from {len(hashes)} spec(s) ({', '.join(hashes)}){torn}")
             return 0
         if args.spec is None:
             raise _Bad("give a SPEC.toml to run, or --report RESULTS.jsonl")
