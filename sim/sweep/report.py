@@ -84,7 +84,8 @@ def group_rows(
     rows: Sequence[dict[str, Any]], by: Sequence[str] | None = None
 ) -> tuple[list[str], list[list[Any]]]:
     """(header, table rows): one table row per combination of the ``by`` keys (default: every
-    grid axis), in order of first appearance. Raises SweepError for an unknown ``by`` key."""
+    grid axis), in order of first appearance (the spec's order; sorted by value when a sampled
+    key is among them). Raises SweepError for an unknown ``by`` key."""
     keys = list(by) if by is not None else axis_keys(rows)
     known = set(axis_keys(rows)) | set(sample_keys(rows))
     for k in keys:
@@ -95,8 +96,14 @@ def group_rows(
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(tuple(_group_key(value_of(r, k)) for k in keys), []).append(r)
+    items = list(groups.items())
+    if set(keys) & set(sample_keys(rows)):  # grouped by a sampled key: by value (grid: spec order)
+        try:
+            items.sort(key=lambda kv: kv[0])
+        except TypeError:
+            pass
     table = []
-    for g, members in groups.items():
+    for g, members in items:
         ok = [r for r in members if r["status"] == "ok"]
         outs = [r["outcome"] for r in ok]
         causes = Counter(o["fall_cause"] for o in outs if o["fell"])
