@@ -12,8 +12,14 @@ import importlib
 import sys
 
 #: Modules providing a subcommand each (``add_parser(subparsers)``), in help order.
-SUBCOMMANDS: tuple[str, ...] = ("sim.stand", "sim.walk", "sim.bench", "sim.push", "sim.robots.cli")
-SUBCOMMANDS += ("sim.sweep.cli",)
+SUBCOMMANDS: tuple[str, ...] = (
+    "sim.stand",
+    "sim.walk",
+    "sim.bench",
+    "sim.push",
+    "sim.robots.cli",
+    "sim.sweep.cli",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
