@@ -1,7 +1,8 @@
 """``python -m sim bench [--quick]``: the thesis' walking scenarios as a scripted benchmark.
 
 Runs every row of :func:`sim.scenarios.scenarios` (each scenario with the pseudo-inverse and the
-QP, plus the long walks), in parallel worker processes (one core each; ``--workers``, default 2),
+QP, plus the long walks) on the sweep runner (:func:`sim.sweep.runner.run_sweep`: worker
+processes, one core each; ``--workers``, default 2),
 with a tqdm progress bar over the requested steps; prints a markdown table (scenario, controller,
 steps completed / requested, fall, RMS errors, tick time, real-time factor, the thesis' outcome)
 and writes every run's summary as JSON (``--json``, default ``walk_bench.json``).
@@ -17,8 +18,6 @@ import json
 import os
 import platform
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -37,36 +36,30 @@ def run_scenario(scenario: Scenario) -> dict[str, Any]:
     return out
 
 
-def _worker_init() -> None:
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
-
-
 def run_bench(
     rows: list[Scenario], workers: int = 2, progress: bool = True
 ) -> tuple[list[dict[str, Any]], float]:
-    """Run ``rows`` in ``workers`` processes; returns (results in row order, wall time [s])."""
-    from tqdm import tqdm
+    """Run ``rows`` on the sweep runner (:func:`sim.sweep.runner.run_sweep`, ``workers``
+    processes); returns (results in row order, wall time [s]). Each result is the walk's
+    :meth:`~sim.walk.WalkReport.summary` plus the scenario's labels."""
+    from sim.sweep.runner import run_sweep, walk_summary
+    from sim.sweep.spec import Run
 
+    labels = ("scenario", "description", "thesis")
+    runs = [
+        Run(s.params, labels=dict(zip(labels, (s.name, s.description, s.thesis), strict=True)), index=i)
+        for i, s in enumerate(rows)
+    ]
     start = time.perf_counter()
-    results: list[dict[str, Any] | None] = [None] * len(rows)
-    total = sum(r.params.steps + 1 for r in rows)
-    with (
-        tqdm(total=total, unit="step", disable=not progress, desc="walks") as bar,
-        ProcessPoolExecutor(
-            max_workers=workers, mp_context=get_context("spawn"), initializer=_worker_init
-        ) as pool,
-    ):
-        # Longest runs first so that the pool's two cores finish together.
-        order = sorted(range(len(rows)), key=lambda i: -rows[i].params.steps)
-        futures = {pool.submit(run_scenario, rows[i]): i for i in order}
-        for fut in as_completed(futures):
-            i = futures[fut]
-            results[i] = fut.result()
-            bar.update(rows[i].params.steps + 1)
-            r = results[i]
-            bar.set_postfix_str(f"{r['scenario']}/{r['parameters']['controller']} done")
-    return [r for r in results if r is not None], time.perf_counter() - start
+    outcome = run_sweep(
+        runs, workers=workers, progress=progress, spec={"name": "sim bench"}, step_records=True
+    )
+    results = []
+    for row in outcome.rows:
+        if row.get("status") != "ok":
+            raise RuntimeError(f"scenario {row['labels']['scenario']}: {row.get('error')}")
+        results.append({**walk_summary(row), **row["labels"]})
+    return results, time.perf_counter() - start
 
 
 def _mm(v: Any) -> str:
