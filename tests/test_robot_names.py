@@ -16,16 +16,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 OWN_FILES = {"sim/robots/legs.toml", "sim/models/legs.xml", "sim/model_data.py", "sim/robot.py"}
-CONVENTIONS = {"floor", "root", "imu"}
-#: Known exceptions, each with its reason: the default frame names of ``wbc_qp``'s Configuration
-#: and WholeBodyController (the bundled robot's, kept so that existing callers need not pass
-#: them; a robot description passes its own) and an attribute that shares a word.
-KNOWN = {
-    ("wbc_qp/configuration.py", "base"),
-    ("wbc_qp/configuration.py", "left_sole"),
-    ("wbc_qp/controller.py", "base"),
-    ("wbc_qp/tasks.py", "base"),  # __slots__ entry: the attribute ``base`` (the base foot's side)
-}
+#: ``base`` (the bundled base body) is too common a word (a spec's base table, the base foot) to
+#: grep; the base frame reaches the plant and the controller from the description.
+CONVENTIONS = {"floor", "root", "imu", "base"}
+#: Known exception, with its reason: the default sole frame names of ``wbc_qp``'s Configuration
+#: (the bundled robot's, kept so that existing callers need not pass them; a walk passes its
+#: description's).
+KNOWN = {("wbc_qp/configuration.py", "left_sole")}
 
 
 def bundled_names() -> set[str]:
