@@ -9,18 +9,26 @@ Both need things the Python packages alone do not guarantee, so both check first
 * writing ``.mp4`` needs an encoder: the ``imageio`` + ``imageio-ffmpeg`` packages (the latter
   ships an ffmpeg binary), or an ``ffmpeg`` executable on ``PATH``; ``.gif`` is written with
   Pillow (a matplotlib dependency) and needs nothing more.
+
+Videos are written atomically: to a temporary file in the target's directory, renamed onto the
+target when complete (a crash leaves the old file or none). A ``.gif`` stores frame delays in
+centiseconds: the delays alternate between the two centisecond values around 1/fps so that
+frame k is shown at round(100 k / fps) cs, i.e. the animation plays at the recorded speed
+(30 fps: 3, 4, 3, 3, 4, 3, ... cs; a constant 3 cs would play 11 % fast).
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import itertools
 import os
 import shutil
 import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -44,6 +52,21 @@ def display_available() -> bool:
     return True
 
 
+def check_viewer() -> None:
+    """Raise :class:`RenderUnavailableError` if ``--viewer`` cannot open a window (no display)."""
+    if not display_available():
+        raise RenderUnavailableError(
+            "--viewer needs a display: neither DISPLAY nor WAYLAND_DISPLAY is set "
+            "(use --video out.gif for offscreen rendering instead; .mp4 needs imageio-ffmpeg)"
+        )
+
+
+def gif_delays_cs(frames: int, fps: float) -> list[int]:
+    """Per-frame GIF delays [cs] so that frame k starts at round(100 k / fps) cs (at least 1 cs)."""
+    starts = [round(100.0 * k / fps) for k in range(frames + 1)]
+    return [max(1, b - a) for a, b in itertools.pairwise(starts)]
+
+
 def run_viewer(
     model: mujoco.MjModel,
     data: mujoco.MjData,
@@ -57,11 +80,7 @@ def run_viewer(
     The viewer is synchronised ``fps`` times per simulated second and, with ``realtime``, the
     loop waits for the wall clock.  Closing the window ends the run early.
     """
-    if not display_available():
-        raise RenderUnavailableError(
-            "--viewer needs a display: neither DISPLAY nor WAYLAND_DISPLAY is set "
-            "(use --video out.mp4 for offscreen rendering instead)"
-        )
+    check_viewer()
     import mujoco.viewer
 
     before = set(threading.enumerate())
@@ -124,6 +143,8 @@ class _Encoder:
     def __init__(self, path: Path, fps: float, width: int, height: int):
         self.path = path
         self.fps = fps
+        # The file is written to a temporary name in the same directory, renamed when complete.
+        self._tmp = path.parent / f".{path.stem}.{os.getpid()}.{id(self):x}.tmp{path.suffix}"
         self._frames: list[np.ndarray] = []
         self._writer: Any = None
         self._proc: subprocess.Popen[bytes] | None = None
@@ -140,7 +161,9 @@ class _Encoder:
         try:
             imageio = importlib.import_module("imageio.v2")
             importlib.import_module("imageio_ffmpeg")
-            self._writer = imageio.get_writer(str(path), fps=fps, codec="libx264", macro_block_size=1)
+            self._writer = imageio.get_writer(
+                str(self._tmp), fps=fps, codec="libx264", macro_block_size=1
+            )
             self.kind = "imageio-ffmpeg"
             return
         except ImportError:
@@ -169,7 +192,7 @@ class _Encoder:
             "-",
             "-pix_fmt",
             "yuv420p",
-            str(path),
+            str(self._tmp),
         ]
         self._proc = subprocess.Popen(cmd, stdin=subprocess.PIPE)
         self.kind = "ffmpeg"
@@ -183,24 +206,44 @@ class _Encoder:
             self._proc.stdin.write(np.ascontiguousarray(frame).tobytes())
 
     def close(self) -> None:
-        if self.kind == "gif":
-            from PIL import Image
+        """Finish the file: written under its temporary name, then renamed onto the target."""
+        try:
+            if self.kind == "gif":
+                from PIL import Image
 
-            images = [Image.fromarray(f) for f in self._frames]
-            if images:
-                images[0].save(
-                    self.path,
-                    save_all=True,
-                    append_images=images[1:],
-                    duration=round(1000 / self.fps),
-                    loop=0,
-                )
-        elif self._writer is not None:
-            self._writer.close()
-        elif self._proc is not None and self._proc.stdin is not None:
-            self._proc.stdin.close()
-            if self._proc.wait() != 0:
-                raise RenderUnavailableError(f"ffmpeg failed writing {self.path}")
+                images = [Image.fromarray(f) for f in self._frames]
+                if images:
+                    delays = [10 * cs for cs in gif_delays_cs(len(images), self.fps)]
+                    images[0].save(
+                        self._tmp,
+                        format="GIF",
+                        save_all=True,
+                        append_images=images[1:],
+                        duration=delays,
+                        loop=0,
+                    )
+            elif self._writer is not None:
+                self._writer.close()
+            elif self._proc is not None and self._proc.stdin is not None:
+                self._proc.stdin.close()
+                if self._proc.wait() != 0:
+                    raise RenderUnavailableError(f"ffmpeg failed writing {self.path}")
+            if self._tmp.exists():
+                os.replace(self._tmp, self.path)
+        finally:
+            self._tmp.unlink(missing_ok=True)
+
+    def abort(self) -> None:
+        """Drop the recording: no file is written (the target is left as it was)."""
+        self._frames.clear()
+        try:
+            if self._writer is not None:
+                self._writer.close()
+            elif self._proc is not None and self._proc.stdin is not None:
+                self._proc.stdin.close()
+                self._proc.wait()
+        finally:
+            self._tmp.unlink(missing_ok=True)
 
 
 class VideoRecorder:
@@ -268,11 +311,16 @@ class VideoRecorder:
         self._encoder.append(np.flipud(self._pixels))
         self.frames += 1
 
-    def close(self) -> None:
-        """Finish the file and free the GL resources."""
-        self._encoder.close()
-        self._context.free()
-        self._gl.free()
+    def close(self, keep: bool = True) -> None:
+        """Finish the file (``keep``; else drop it) and free the GL resources."""
+        try:
+            if keep:
+                self._encoder.close()
+            else:
+                self._encoder.abort()
+        finally:
+            self._context.free()
+            self._gl.free()
 
     def __enter__(self) -> VideoRecorder:
         return self
@@ -283,4 +331,16 @@ class VideoRecorder:
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
-        self.close()
+        self.close(keep=exc_type is None)
+
+
+@contextlib.contextmanager
+def video_frames(
+    model: mujoco.MjModel, data: mujoco.MjData, path: str | Path, fps: float = 30.0
+) -> Iterator[Callable[[], None]]:
+    """Record ``path`` while the block runs: yields ``capture()``, to call after every physics
+    step (a frame is taken when one is due at ``data.time``); the first frame is taken at entry.
+    The file is complete when the block ends; an exception drops it."""
+    with VideoRecorder(model, path, fps=fps) as rec:
+        rec.capture(data)
+        yield lambda: rec.capture(data)

@@ -78,11 +78,9 @@ Public API::
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import sys
+import time
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -577,20 +575,101 @@ def run_walk(
 
 
 # ---------------------------------------------------------------------------------------- CLI
-def number_arg(kind: type, name: str) -> Any:
-    """An argparse ``type`` that converts to ``kind`` and names the option in its error."""
+def number_arg(
+    kind: type,
+    name: str,
+    low: float | None = None,
+    high: float | None = None,
+    unit: str = "",
+    *,
+    open_low: bool = False,
+    open_high: bool = False,
+) -> Any:
+    """An argparse ``type`` that converts to ``kind``, checks the range and names the option in its
+    error (:func:`sim.cli.number_arg`)."""
+    from sim.cli import number_arg as checked
 
-    def parse(text: str) -> Any:
-        try:
-            return kind(text)
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(f"{name} must be a {kind.__name__}, got {text!r}") from exc
+    return checked(kind, name, low, high, unit, open_low=open_low, open_high=open_high)
 
-    return parse
+
+#: The largest ``--steps`` (the API's bound, :class:`wbc_qp.walking.WalkingParameters`). Memory is
+#: bounded whatever the count (the logs are decimated, :mod:`sim.recorder`; one step record is about
+#: 1 kB), so the bound is one of time: 100000 steps of T = 1 s are 28 h simulated, about 11 h of
+#: wall time at the QP's real-time factor of about 2.5 on one core.
+MAX_STEPS = 100000
+#: The largest ``--seed`` (numpy's generators take any non-negative integer; 2**32 - 1 keeps the
+#: JSON portable).
+MAX_SEED = 2**32 - 1
+
+#: The flag of each WalkParameters field set from the command line (for the errors).
+FIELD_FLAGS: dict[str, str] = {
+    "controller": "--controller",
+    "qp_solver": "--qp-solver",
+    "steps": "--steps",
+    "period": "--period",
+    "double_support_ratio": "--double-support-ratio",
+    "single_support_length": "--single-support-length",
+    "step_length": "--step-length",
+    "step_width": "--step-width",
+    "swing_height": "--swing-height",
+    "turn_per_step": "--turn",
+    "velocity_policy": "--velocity-policy",
+    "control_rate": "--control-rate",
+    "gain_time": "--gain-time",
+    "seed": "--seed",
+    "ft_force_noise": "--ft-noise",
+    "ft_torque_noise": "--ft-torque-noise",
+    "zmp_constraint": "--zmp-constraint",
+    "load_feedforward": "--load-feedforward",
+    "base_state": "--base-state",
+    "imu_orientation_noise": "--imu-noise",
+    "imu_gyro_noise": "--gyro-noise",
+    "imu_gyro_bias": "--gyro-bias",
+}
+
+
+def flag_message(exc: BaseException) -> str:
+    """The message of a parameter error with the API field names replaced by their flags."""
+    import re
+
+    text = str(exc)
+    for name, flag in sorted(FIELD_FLAGS.items(), key=lambda kv: -len(kv[0])):
+        text = re.sub(rf"(?<![\w-]){name}\b", flag, text)
+    return text
+
+
+def turn_limit_deg(robot: str) -> float:
+    """The largest ``--turn`` [deg] of a robot (2/3 of its smallest hip-yaw bound, at most 20°)."""
+    if robot == "legs":
+        return math.degrees(MAX_TURN_PER_STEP)
+    from sim.robots import get_robot
+
+    return math.degrees(_turn_limit(get_robot(robot)))
 
 
 def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
-    """The :class:`WalkParameters` of parsed ``walk`` arguments (raises WalkParameterError)."""
+    """The :class:`WalkParameters` of parsed ``walk`` arguments.
+
+    Raises :class:`sim.cli.CliInputError` (a ValueError) whose message names the flag: the robot,
+    ``--turn`` in degrees against the robot's limit, the flag combinations, then any parameter
+    error of :class:`WalkParameters` with its field names replaced by the flags.
+    """
+    from sim.cli import CliInputError, resolve_robot
+
+    resolve_robot(args.robot)  # --robot: unknown name, not a description, package missing
+    if args.turn:
+        limit = turn_limit_deg(args.robot)
+        if not abs(args.turn) <= limit + 1e-9:
+            raise CliInputError(
+                f"--turn must be in [-{limit:.4g}, {limit:.4g}] deg per step for robot "
+                f"{args.robot!r} (2/3 of its hip-yaw range), got {args.turn:g}"
+            )
+        if args.no_replan:
+            raise CliInputError(
+                "--turn needs replanning: drop --no-replan (the one-shot plan is straight)"
+            )
+    if args.zmp_constraint and args.controller != "qp":
+        raise CliInputError("--zmp-constraint needs --controller qp")
     kw: dict[str, Any] = {
         "controller": args.controller,
         "qp_solver": args.qp_solver,
@@ -621,17 +700,21 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
     }
     if args.turn:
         kw["turn_per_step"] = math.radians(args.turn)
-    if args.robot == "legs":
-        return WalkParameters(**kw)
-    # Flags left at the bundled defaults take the robot's defaults (walk_parameters).
-    d = WalkParameters()
-    given = {k: v for k, v in kw.items() if k == "robot" or v != getattr(d, k)}
-    given.pop("robot")
-    return walk_parameters(args.robot, **given)
+    try:
+        if args.robot == "legs":
+            return WalkParameters(**kw)
+        # Flags left at the bundled defaults take the robot's defaults (walk_parameters).
+        d = WalkParameters()
+        given = {k: v for k, v in kw.items() if k == "robot" or v != getattr(d, k)}
+        given.pop("robot")
+        return walk_parameters(args.robot, **given)
+    except WalkParameterError as exc:
+        raise CliInputError(flag_message(exc)) from exc
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The walk options (shared with ``sim bench`` for its overrides)."""
+    """The walk options (shared with ``sim bench`` for its overrides); every number is checked
+    against the range of its :class:`WalkParameters` field when parsed."""
     d = WalkParameters()
     p.add_argument(
         "--robot", default="legs", metavar="NAME|FILE",
@@ -640,32 +723,44 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", choices=("qp", "pinv"), default=d.controller, help="WBC (default qp)")
     p.add_argument("--qp-solver", default=d.qp_solver, metavar="NAME", help="qpsolvers name (osqp)")
     p.add_argument(
-        "--steps", type=number_arg(int, "--steps"), default=d.steps, help="walking steps (10)"
-    )
-    p.add_argument("--period", type=number_arg(float, "--period"), default=d.period, help="T [s] (1.0)")
-    p.add_argument(
-        "--double-support-ratio", type=number_arg(float, "--double-support-ratio"),
-        default=d.double_support_ratio, metavar="R", help="r = T_ds / T (0.1)",
+        "--steps", type=number_arg(int, "--steps", 0, MAX_STEPS), default=d.steps,
+        help=f"walking steps, 0..{MAX_STEPS} (10); memory is bounded (decimated logs, about 1 kB "
+        "per step record), time is not: 100000 steps of 1 s are 28 h simulated, about 11 h of "
+        "wall time with the QP",
     )  # fmt: skip
     p.add_argument(
-        "--single-support-length", type=number_arg(float, "--single-support-length"),
-        default=d.single_support_length, metavar="D", help="d_ss [m] (0.05)",
+        "--period", type=number_arg(float, "--period", 0.2, 5.0, "s"), default=d.period,
+        help="T [s], 0.2..5 (1.0)",
     )  # fmt: skip
     p.add_argument(
-        "--step-length", type=number_arg(float, "--step-length"), default=d.step_length, metavar="DX",
-        help="desired double-support ZMP shift Δx [m] (0.2); the foot advances d_ss + Δx",
+        "--double-support-ratio",
+        type=number_arg(float, "--double-support-ratio", 0.0, 0.9, open_low=True),
+        default=d.double_support_ratio, metavar="R", help="r = T_ds / T, (0, 0.9] (0.1)",
     )  # fmt: skip
     p.add_argument(
-        "--step-width", type=number_arg(float, "--step-width"), default=d.step_width, metavar="DY",
-        help="lateral ZMP shift |Δy| [m] (0.15, the hip spacing)",
+        "--single-support-length",
+        type=number_arg(float, "--single-support-length", -0.1, 0.15, "m"),
+        default=d.single_support_length, metavar="D", help="d_ss [m], -0.1..0.15 (0.05)",
     )  # fmt: skip
     p.add_argument(
-        "--swing-height", type=number_arg(float, "--swing-height"), default=d.swing_height,
-        metavar="H", help="swing apex h_sw [m] (0.05)",
+        "--step-length", type=number_arg(float, "--step-length", -0.3, 0.6, "m"),
+        default=d.step_length, metavar="DX",
+        help="desired double-support ZMP shift Δx [m], -0.3..0.6 (0.2); the foot advances d_ss + Δx",
     )  # fmt: skip
     p.add_argument(
-        "--turn", type=number_arg(float, "--turn"), default=0.0, metavar="DEG_PER_STEP",
-        help="heading change per step [deg], |.| <= 20, positive left (0: straight)",
+        "--step-width", type=number_arg(float, "--step-width", 0.0, 0.4, "m"), default=d.step_width,
+        metavar="DY", help="lateral ZMP shift |Δy| [m], 0..0.4 (0.15, the hip spacing)",
+    )  # fmt: skip
+    p.add_argument(
+        "--swing-height", type=number_arg(float, "--swing-height", 0.0, 0.2, "m", open_low=True),
+        default=d.swing_height, metavar="H", help="swing apex h_sw [m], (0, 0.2] (0.05)",
+    )  # fmt: skip
+    lim = math.degrees(MAX_TURN_PER_STEP)
+    p.add_argument(
+        "--turn", type=number_arg(float, "--turn", -lim, lim, "deg"), default=0.0,
+        metavar="DEG_PER_STEP",
+        help=f"heading change per step [deg], |.| <= {lim:g} (less for a robot with a smaller "
+        "hip-yaw range), positive left (0: straight)",
     )  # fmt: skip
     p.add_argument("--no-stabilizer", action="store_true", help="CoM by the WBC's P law (4.8) only")
     p.add_argument("--no-replan", action="store_true", help="plan all steps once (section 5.1)")
@@ -679,21 +774,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="initial CoM velocity of each replanned reference (thesis: 4.15, derived offsets)",
     )  # fmt: skip
     p.add_argument(
-        "--control-rate", type=number_arg(float, "--control-rate"), default=d.control_rate,
-        metavar="HZ", help="control rate [Hz] (1000; the thesis ran 150)",
+        "--control-rate", type=number_arg(float, "--control-rate", 50.0, 1000.0, "Hz"),
+        default=d.control_rate, metavar="HZ",
+        help="control rate [Hz], 50..1000 (1000; the thesis ran 150)",
     )  # fmt: skip
     p.add_argument(
-        "--gain-time", type=number_arg(float, "--gain-time"), default=d.gain_time, metavar="S",
-        help="δt of (4.12) [s] (0.008)",
-    )  # fmt: skip
-    p.add_argument("--seed", type=number_arg(int, "--seed"), default=d.seed, help="noise seed (0)")
-    p.add_argument(
-        "--ft-noise", type=number_arg(float, "--ft-noise"), default=0.0, metavar="N",
-        help="force-torque force noise std [N] (0)",
+        "--gain-time", type=number_arg(float, "--gain-time", 0.0, 0.05, "s", open_low=True),
+        default=d.gain_time, metavar="S", help="δt of (4.12) [s], (0, 0.05] (0.008)",
     )  # fmt: skip
     p.add_argument(
-        "--ft-torque-noise", type=number_arg(float, "--ft-torque-noise"), default=0.0, metavar="NM",
-        help="force-torque torque noise std [N m] (0)",
+        "--seed", type=number_arg(int, "--seed", 0, MAX_SEED), default=d.seed,
+        help=f"noise seed, 0..{MAX_SEED} (0)",
+    )  # fmt: skip
+    p.add_argument(
+        "--ft-noise", type=number_arg(float, "--ft-noise", 0.0, 100.0, "N"), default=0.0, metavar="N",
+        help="force-torque force noise std [N], 0..100 (0)",
+    )  # fmt: skip
+    p.add_argument(
+        "--ft-torque-noise", type=number_arg(float, "--ft-torque-noise", 0.0, 10.0, "N m"),
+        default=0.0, metavar="NM", help="force-torque torque noise std [N m], 0..10 (0)",
     )  # fmt: skip
     p.add_argument("--zmp-constraint", action="store_true", help="QP: LIPM ZMP inside the support")
     p.add_argument(
@@ -708,39 +807,84 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "estimator (IMU orientation + stance-leg odometry)",
     )  # fmt: skip
     p.add_argument(
-        "--imu-noise", type=number_arg(float, "--imu-noise"), default=0.0, metavar="RAD",
-        help="IMU orientation noise std [rad] (0)",
+        "--imu-noise", type=number_arg(float, "--imu-noise", 0.0, 0.1, "rad"), default=0.0,
+        metavar="RAD", help="IMU orientation noise std [rad], 0..0.1 (0)",
     )  # fmt: skip
     p.add_argument(
-        "--gyro-noise", type=number_arg(float, "--gyro-noise"), default=0.0, metavar="RAD_S",
-        help="gyro noise std [rad/s] (0)",
+        "--gyro-noise", type=number_arg(float, "--gyro-noise", 0.0, 1.0, "rad/s"), default=0.0,
+        metavar="RAD_S", help="gyro noise std [rad/s], 0..1 (0)",
     )  # fmt: skip
     p.add_argument(
-        "--gyro-bias", type=number_arg(float, "--gyro-bias"), nargs=3, default=(0.0, 0.0, 0.0),
-        metavar=("BX", "BY", "BZ"), help="constant gyro bias [rad/s] (0 0 0)",
+        "--gyro-bias", type=number_arg(float, "--gyro-bias", -0.1, 0.1, "rad/s"), nargs=3,
+        default=(0.0, 0.0, 0.0), metavar=("BX", "BY", "BZ"),
+        help="constant gyro bias [rad/s], each -0.1..0.1 (0 0 0)",
     )  # fmt: skip
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """``--json``, ``--plots``, ``--video`` checked before the run (OutputPathError naming the flag)."""
+    from sim.cli import check_directory, check_json, check_video
+
+    if args.json is not None:
+        check_json(args.json)
+    if args.plots is not None:
+        check_directory(args.plots, "--plots")
+    if args.video is not None:
+        check_video(args.video)
+
+
+def run_recorded(sim: WalkSimulation, viewer: bool, video: str | None) -> WalkReport:
+    """Run ``sim`` to its end, in the viewer or recording ``video``; the report is taken at the
+    run's end, before the video's closing frames (0.5 s past the end), so a recording does not
+    change what it records (issue 13, item 7)."""
+    if not viewer and video is None:
+        return sim.run()
+    from sim.render import run_viewer, video_frames
+
+    ep = sim.episode
+    start = time.perf_counter()
+    if viewer:
+        total = sim._expected_ticks() / sim.params.control_rate + 1.0
+        run_viewer(sim.model, sim.data, sim.step, total)
+        ep.wall_time += time.perf_counter() - start
+        return sim.report()
+    assert video is not None
+    with video_frames(sim.model, sim.data, video) as capture:
+        while sim.step():
+            capture()
+        ep.wall_time += time.perf_counter() - start
+        report = sim.report()
+        for _ in range(round(0.5 / sim.plant.dt)):  # show the end (the stance or the fall)
+            sim.step()
+            capture()
+    return report
 
 
 def main(args: argparse.Namespace) -> int:
-    """``python -m sim walk``: 0 if the walk ended without a fall, 1 after a fall, 2 on bad input."""
-    try:
-        params = parameters_from_args(args)
-    except (WalkParameterError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    from sim.render import RenderUnavailableError
+    """``python -m sim walk``: 0 if the walk ended without a fall, 1 after a fall, 2 on bad input
+    or an unusable output path (checked before the walk; one line on stderr)."""
+    from lipm_opt.io import OutputPathError
+    from sim.cli import CliInputError, fail, write_json
+    from sim.render import RenderParameterError, RenderUnavailableError, check_viewer
 
     try:
-        report = WalkSimulation(params).run(viewer=args.viewer, video=args.video)
-    except RenderUnavailableError as exc:
-        print(f"error: {exc}")
-        return 2
+        params = parameters_from_args(args)
+        check_outputs(args)
+        if args.viewer:
+            check_viewer()
+        sim = WalkSimulation(params)
+    except (CliInputError, OutputPathError, RenderUnavailableError) as exc:
+        return fail(exc)
+    except WalkParameterError as exc:  # the robot's own limits, checked by the controller
+        return fail(flag_message(exc))
+    try:
+        report = run_recorded(sim, args.viewer, args.video)
+    except (RenderUnavailableError, RenderParameterError) as exc:
+        return fail(exc)
     print(report.format())
     if args.json is not None:
-        path = Path(args.json)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(report.summary(), indent=1))
-        print(f"  json                 {path}")
+        write_json(args.json, report.summary())
+        print(f"  json                 {args.json}")
     if args.plots is not None:
         from sim.plots import write_plots
 
@@ -759,9 +903,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=__doc__.split("\n\n")[0] if __doc__ else None,
     )
     add_arguments(p)
-    p.add_argument("--json", metavar="OUT", default=None, help="write the report as JSON")
+    p.add_argument("--json", metavar="OUT", default=None, help="write the report as JSON (.json)")
     p.add_argument("--plots", metavar="DIR", default=None, help="write figures 4.11-4.14, 5.1-5.4")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--viewer", action="store_true", help="show the walk in mujoco.viewer")
-    out.add_argument("--video", metavar="OUT", default=None, help="record to OUT (.mp4 or .gif)")
+    out.add_argument(
+        "--video", metavar="OUT", default=None,
+        help="record offscreen to OUT: .gif (Pillow) or .mp4 (imageio-ffmpeg or ffmpeg)",
+    )  # fmt: skip
     p.set_defaults(func=main)

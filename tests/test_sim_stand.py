@@ -57,10 +57,11 @@ def test_run_stand_and_cli(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_cli_rejects_bad_seconds(capsys: pytest.CaptureFixture[str]) -> None:
-    for bad in ("0", "-1", "nan", "abc", "4000"):
-        with pytest.raises(SystemExit):
-            cli.main(["stand", "--seconds", bad])
-        assert "--seconds" in capsys.readouterr().err
+    for bad in ("0", "-1", "nan", "abc", "4000", "1e-9", "0.0009"):
+        assert cli.main(["stand", "--seconds", bad]) == 2
+        captured = capsys.readouterr()
+        assert "--seconds" in captured.err and captured.out == ""
+        assert len(captured.err.strip().splitlines()) == 1
     with pytest.raises(StandParameterError, match="seconds must be within"):
         StandParams(seconds=0.0)
     with pytest.raises(StandParameterError, match="fall_height"):
@@ -80,7 +81,8 @@ def test_viewer_without_display_says_so(
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.setattr(render.sys, "platform", "linux")
     assert cli.main(["stand", "--seconds", "0.1", "--viewer"]) == 2
-    assert "needs a display" in capsys.readouterr().out
+    err = capsys.readouterr().err
+    assert "needs a display" in err and ".gif" in err and len(err.strip().splitlines()) == 1
 
 
 def test_no_gl_backend_says_so(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
