@@ -13,13 +13,11 @@ loop); with as many workers as cores each run has one core, as on a single-core 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
-from pathlib import Path
 from typing import Any
 
 from sim.scenarios import Scenario, scenarios
@@ -97,53 +95,75 @@ def format_table(results: list[dict[str, Any]]) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    """Entry point of ``python -m sim bench``."""
-    rows = scenarios(quick=args.quick)
+    """Entry point of ``python -m sim bench``: 0 done, 2 bad input or an unusable ``--json`` path
+    (checked before any walk; one line on stderr)."""
+    from lipm_opt.io import OutputPathError
+    from sim.cli import CliInputError, check_json, fail, resolve_robot, write_json
+    from sim.walk import WalkParameterError, flag_message, walk_parameters
+
+    try:
+        resolve_robot(args.robot)
+        check_json(args.json)
+        base = walk_parameters(args.robot)
+        rows = scenarios(quick=args.quick, base=base)
+    except (CliInputError, OutputPathError) as exc:
+        return fail(exc)
+    except WalkParameterError as exc:  # a scenario outside the robot's ranges
+        return fail(f"--robot {args.robot}: {flag_message(exc)}")
     if args.only:
+        known = sorted({r.name for r in rows})
+        unknown = [n for n in args.only if n not in known]
+        if unknown:
+            return fail(
+                f"--only: unknown scenario(s) {', '.join(map(repr, unknown))} "
+                f"(known: {', '.join(known)})"
+            )
         rows = [r for r in rows if r.name in args.only]
-        if not rows:
-            print(f"error: --only must name scenarios of {sorted({r.name for r in scenarios()})}")
-            return 2
     results, wall = run_bench(rows, workers=args.workers, progress=not args.no_progress)
     table = format_table(results)
     print(table)
     print(f"\n{len(results)} walks in {wall:.0f} s wall time with {args.workers} worker process(es)")
+    command = "python -m sim bench" + (" --quick" if args.quick else "")
+    if args.robot != "legs":
+        command += f" --robot {args.robot}"
     out = {
-        "command": "python -m sim bench" + (" --quick" if args.quick else ""),
+        "command": command,
         "quick": args.quick,
+        "robot": args.robot,
         "workers": args.workers,
         "wall_time": wall,
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count()},
         "table": table,
         "results": results,
     }
-    path = Path(args.json)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(out, indent=1))
-    print(f"json: {path}")
+    write_json(args.json, out)
+    print(f"json: {args.json}")
     return 0
-
-
-def _workers(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"--workers must be an integer, got {text!r}") from exc
-    if not 1 <= n <= 64:
-        raise argparse.ArgumentTypeError(f"--workers must be in [1, 64], got {n}")
-    return n
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register the ``bench`` subcommand."""
+    from sim.cli import number_arg
+
     p = subparsers.add_parser(
         "bench",
         help="the thesis' walking scenarios (pinv and QP) and the 200-step walks; markdown + JSON",
         description=__doc__.split("\n\n")[0] if __doc__ else None,
     )
+    p.add_argument(
+        "--robot", default="legs", metavar="NAME|FILE",
+        help="robot: a name of 'python -m sim robots' (legs, talos) or a description file; the "
+        "scenarios start from its walk defaults (legs)",
+    )  # fmt: skip
     p.add_argument("--quick", action="store_true", help="short walks (a few minutes in all)")
-    p.add_argument("--workers", type=_workers, default=2, help="worker processes (2)")
-    p.add_argument("--json", default="walk_bench.json", metavar="OUT", help="JSON output path")
+    p.add_argument(
+        "--workers", type=number_arg(int, "--workers", 1, 64), default=2,
+        help="worker processes, 1..64 (2)",
+    )  # fmt: skip
+    p.add_argument(
+        "--json", default="walk_bench.json", metavar="OUT",
+        help="JSON output path (.json), checked before the walks",
+    )  # fmt: skip
     p.add_argument("--only", nargs="+", metavar="NAME", help="run only these scenarios")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=main)

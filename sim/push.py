@@ -37,7 +37,6 @@ Public API::
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform
@@ -45,13 +44,12 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field, replace
 from multiprocessing import get_context
-from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from sim.walk import WalkParameters, WalkReport, WalkSimulation, number_arg
+from sim.walk import MAX_STEPS, WalkParameters, WalkReport, WalkSimulation, number_arg
 from wbc_qp.walking import Phase
 
 __all__ = [
@@ -76,8 +74,11 @@ DIRECTIONS: dict[str, tuple[float, float, float]] = {
     "y": (0.0, 1.0, 0.0),
     "-y": (0.0, -1.0, 0.0),
 }
-#: Largest force accepted [N] (about 17 times the robot's weight).
+#: Largest force accepted [N] (about 17 times the bundled robot's weight).
 MAX_FORCE = 10000.0
+#: Smallest search resolution [N]: a search runs at most ceil(log2(max_force / resolution)) + 2
+#: walks, 16 for 1 N over the whole [0, 10000] N (1e-300 N would schedule about 1000).
+MIN_RESOLUTION = 1.0
 
 
 class PushError(ValueError):
@@ -217,7 +218,7 @@ class PushSimulation:
         self.push = push
         self.walk = WalkSimulation(params, model)
         m = self.walk.model
-        self.base_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
+        self.base_id = self.walk.plant.base_id  # the robot's base body
         self.dt = float(m.opt.timestep)
         #: Physics steps the force is applied for (the duration rounded to whole steps).
         self.n_push = round(push.duration / self.dt)
@@ -300,7 +301,14 @@ class SearchResult:
 def push_parameters(
     controller: str = "qp", velocity_policy: str = "thesis", steps: int = 6, **overrides: Any
 ) -> WalkParameters:
-    """The walk of the benchmark: defaults, ``steps`` steps; the measured policy with reach bounds."""
+    """The walk of the benchmark: defaults, ``steps`` steps; the measured policy with reach bounds.
+
+    ``robot=NAME|FILE`` in ``overrides`` starts from that robot's defaults
+    (:func:`sim.walk.walk_parameters`).
+    """
+    from sim.walk import walk_parameters
+
+    robot = overrides.pop("robot", "legs")
     kw: dict[str, Any] = {"steps": steps, "controller": controller, "velocity_policy": velocity_policy}
     if velocity_policy == "measured":
         from sim.scenarios import scenarios
@@ -308,7 +316,7 @@ def push_parameters(
         ref = next(s.params for s in scenarios() if s.name == "measured_policy")
         kw.update(step_length_bounds=ref.step_length_bounds, step_width_bounds=ref.step_width_bounds)
     kw.update(overrides)
-    return WalkParameters(**kw)
+    return walk_parameters(robot, **kw)
 
 
 def _trial(res: PushResult) -> dict[str, Any]:
@@ -336,7 +344,7 @@ def search_max_force(
     ``min_fallen`` is None), then bisects until the bracket is one resolution wide.
     """
     _number("max_force", max_force, 0.0, MAX_FORCE, "N", open_low=True)
-    _number("resolution", resolution, 0.0, max_force, "N", open_low=True)
+    _number("resolution", resolution, MIN_RESOLUTION, max_force, "N")
     if push.step > params.steps:
         raise PushError(f"step must be in [1, {params.steps}] (the walk's steps), got {push.step}")
     start = time.perf_counter()
@@ -376,7 +384,7 @@ def grid_cells() -> list[tuple[str, str, str]]:
 
 def _grid_job(cell: tuple[str, str, str], cfg: dict[str, Any]) -> dict[str, Any]:
     controller, policy, direction = cell
-    params = push_parameters(controller, policy, cfg["steps"])
+    params = push_parameters(controller, policy, cfg["steps"], robot=cfg.get("robot", "legs"))
     push = Push(0.0, direction, cfg["duration"], cfg["step"], cfg["phase"])
     return search_max_force(params, push, cfg["max_force"], cfg["resolution"]).summary()
 
@@ -394,7 +402,8 @@ def run_grid(
 ) -> tuple[list[dict[str, Any]], float]:
     """The search of every grid cell in ``workers`` processes; (results in cell order, wall [s]).
 
-    ``cfg`` holds ``steps``, ``step``, ``phase``, ``duration`` [s], ``max_force``, ``resolution`` [N].
+    ``cfg`` holds ``steps``, ``step``, ``phase``, ``duration`` [s], ``max_force``, ``resolution`` [N]
+    and optionally ``robot`` (default ``"legs"``).
     """
     from tqdm import tqdm
 
@@ -459,10 +468,10 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 
 def _write(path: str, payload: dict[str, Any]) -> None:
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(payload, indent=1))
-    print(f"json: {out}")
+    from sim.cli import write_json
+
+    write_json(path, payload)
+    print(f"json: {path}")
 
 
 def _command(args: argparse.Namespace) -> str:
@@ -471,8 +480,8 @@ def _command(args: argparse.Namespace) -> str:
     for flag in ("grid", "search", "quick"):
         if getattr(args, flag):
             words.append(f"--{flag}")
-    for name in ("controller", "velocity_policy", "direction", "force", "duration", "step", "phase",
-                 "steps", "max_force", "resolution", "workers"):  # fmt: skip
+    for name in ("robot", "controller", "velocity_policy", "direction", "force", "duration", "step",
+                 "phase", "steps", "max_force", "resolution", "workers"):  # fmt: skip
         value = getattr(args, name)
         if value is not None and value != _DEFAULTS.get(name):
             words.append(f"--{name.replace('_', '-')} {value}")
@@ -480,7 +489,12 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    """``python -m sim push``: 0 done (a single push: survived), 1 a single push fell, 2 bad input."""
+    """``python -m sim push``: 0 done (a single push: survived), 1 a single push fell, 2 bad input
+    or an unusable ``--json`` path (checked before any walk; one line on stderr)."""
+    from lipm_opt.io import OutputPathError
+    from sim.cli import CliInputError, check_json, fail, resolve_robot
+    from sim.walk import flag_message
+
     quick = args.quick
     steps = args.steps if args.steps is not None else (4 if quick else 6)
     step = args.step if args.step is not None else (2 if quick else 3)
@@ -492,20 +506,27 @@ def main(args: argparse.Namespace) -> int:
         "duration": args.duration,
         "max_force": args.max_force,
         "resolution": resolution,
+        "robot": args.robot,
     }
     meta = {"command": _command(args), "quick": quick, **cfg}
     meta["machine"] = {"platform": platform.platform(), "cpus": os.cpu_count()}
     try:
+        resolve_robot(args.robot)
+        check_json(args.json)
+        if step > steps:
+            raise PushError(f"--step must be in [1, {steps}] (the walk's steps), got {step}")
+        if resolution > args.max_force:
+            raise PushError(
+                f"--resolution must be in [{MIN_RESOLUTION:g}, {args.max_force:g}] N (at most "
+                f"--max-force), got {resolution:g}"
+            )
         push = Push(args.force, args.direction, args.duration, step, args.phase)
-        params = push_parameters(args.controller, args.velocity_policy, steps)
-        if push.step > steps:
-            raise PushError(f"--step must be in [1, {steps}] (the walk's steps), got {push.step}")
-        if args.grid or args.search:
-            _number("--max-force", args.max_force, 0.0, MAX_FORCE, "N", open_low=True)
-            _number("--resolution", resolution, 0.0, args.max_force, "N", open_low=True)
-    except ValueError as exc:  # PushError, WalkParameterError
-        print(f"error: {exc}")
-        return 2
+        params = push_parameters(args.controller, args.velocity_policy, steps, robot=args.robot)
+        single = PushSimulation(params, push)  # the push fits the walk (>= one physics step)
+    except (CliInputError, OutputPathError) as exc:
+        return fail(exc)
+    except ValueError as exc:  # PushError, WalkParameterError: API names -> flags
+        return fail(_push_flags(flag_message(exc)))
     if args.grid:
         results, wall = run_grid(cfg, workers=args.workers, progress=not args.no_progress)
         table = format_table(results)
@@ -523,7 +544,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"\n{len(res['trials'])} walks in {res['wall_time']:.0f} s")
         _write(args.json, {**meta, "mode": "search", "table": table, "results": [res]})
         return 0
-    one = run_push(params, push).summary()
+    one = single.run().summary()
     table = format_table([one])
     print(table)
     _write(args.json, {**meta, "mode": "single", "table": table, "results": [one]})
@@ -533,15 +554,17 @@ def main(args: argparse.Namespace) -> int:
 _parse = number_arg
 
 
-def _workers(text: str) -> int:
-    n = _parse(int, "--workers")(text)
-    if not 1 <= n <= 64:
-        raise argparse.ArgumentTypeError(f"--workers must be in [1, 64], got {n}")
-    return n
+def _push_flags(text: str) -> str:
+    """A Push/search error with its field names replaced by the push flags."""
+    import re
+
+    for name in ("force", "duration", "step", "phase", "max_force", "resolution", "direction"):
+        text = re.sub(rf"^{name}\b", "--" + name.replace("_", "-"), text)
+    return text
 
 
 _DEFAULTS: dict[str, Any] = {
-    "controller": "qp", "velocity_policy": "thesis", "direction": "x", "force": 150.0,
+    "robot": "legs", "controller": "qp", "velocity_policy": "thesis", "direction": "x", "force": 150.0,
     "duration": 0.1, "phase": 0.5, "max_force": 400.0, "workers": 2,
 }  # fmt: skip
 
@@ -553,6 +576,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="push the base during a walk: one force, a bisection for the largest survived, or the grid",
         description=__doc__.split("\n\n")[0] if __doc__ else None,
     )
+    p.add_argument(
+        "--robot", default="legs", metavar="NAME|FILE",
+        help="robot: a name of 'python -m sim robots' (legs, talos) or a description file (legs)",
+    )  # fmt: skip
     p.add_argument(
         "--controller", choices=("qp", "pinv"), default=_DEFAULTS["controller"], help="WBC (default qp)"
     )
@@ -566,30 +593,38 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         default=_DEFAULTS["direction"],
         help="world-frame axis (x; write --direction=-x for the negative ones)",
     )
-    p.add_argument("--force", type=_parse(float, "--force"), default=_DEFAULTS["force"], metavar="N",
-                   help="push force [N] (150)")  # fmt: skip
-    p.add_argument("--duration", type=_parse(float, "--duration"), default=_DEFAULTS["duration"],
-                   metavar="S",
-                   help="push duration [s] (0.1)")  # fmt: skip
-    p.add_argument("--step", type=_parse(int, "--step"), default=None, metavar="K",
-                   help="pushed step, 1-based (3; --quick 2)")  # fmt: skip
-    p.add_argument("--phase", type=_parse(float, "--phase"), default=_DEFAULTS["phase"], metavar="F",
-                   help="start, fraction of the single support (0.5)")  # fmt: skip
-    p.add_argument("--steps", type=_parse(int, "--steps"), default=None, metavar="N",
-                   help="walking steps (6; --quick 4)")  # fmt: skip
+    p.add_argument("--force", type=_parse(float, "--force", 0.0, MAX_FORCE, "N"),
+                   default=_DEFAULTS["force"], metavar="N",
+                   help=f"push force [N], 0..{MAX_FORCE:g} (150)")  # fmt: skip
+    p.add_argument("--duration", type=_parse(float, "--duration", 0.0, 1.0, "s", open_low=True),
+                   default=_DEFAULTS["duration"], metavar="S",
+                   help="push duration [s], one physics step (0.001) .. 1 (0.1)")  # fmt: skip
+    p.add_argument("--step", type=_parse(int, "--step", 1, MAX_STEPS), default=None, metavar="K",
+                   help="pushed step, 1-based, at most --steps (3; --quick 2)")  # fmt: skip
+    p.add_argument("--phase", type=_parse(float, "--phase", 0.0, 1.0, open_high=True),
+                   default=_DEFAULTS["phase"], metavar="F",
+                   help="start, fraction of the single support, [0, 1) (0.5)")  # fmt: skip
+    p.add_argument("--steps", type=_parse(int, "--steps", 1, MAX_STEPS), default=None, metavar="N",
+                   help=f"walking steps, 1..{MAX_STEPS} (6; --quick 4)")  # fmt: skip
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--search", action="store_true", help="bisect for the largest survived force")
     mode.add_argument("--grid", action="store_true",
                       help="the search for {pinv, qp} x {thesis, measured} x {+x, +y}")  # fmt: skip
-    p.add_argument("--max-force", type=_parse(float, "--max-force"), default=_DEFAULTS["max_force"],
-                   metavar="N",
-                   help="search range top [N] (400)")  # fmt: skip
-    p.add_argument("--resolution", type=_parse(float, "--resolution"), default=None, metavar="N",
-                   help="search resolution [N] (25; --quick 50)")  # fmt: skip
+    p.add_argument("--max-force",
+                   type=_parse(float, "--max-force", 0.0, MAX_FORCE, "N", open_low=True),
+                   default=_DEFAULTS["max_force"], metavar="N",
+                   help=f"search range top [N], (0, {MAX_FORCE:g}] (400)")  # fmt: skip
+    p.add_argument("--resolution",
+                   type=_parse(float, "--resolution", MIN_RESOLUTION, MAX_FORCE, "N"),
+                   default=None, metavar="N",
+                   help=f"search resolution [N], {MIN_RESOLUTION:g}..--max-force (25; --quick 50); "
+                   "a search runs at most ceil(log2(max-force / resolution)) + 2 walks")  # fmt: skip
     p.add_argument(
-        "--workers", type=_workers, default=_DEFAULTS["workers"], help="grid worker processes (2)"
-    )
+        "--workers", type=_parse(int, "--workers", 1, 64), default=_DEFAULTS["workers"],
+        help="grid worker processes, 1..64 (2)",
+    )  # fmt: skip
     p.add_argument("--quick", action="store_true", help="4-step walks pushed in step 2, 50 N resolution")
-    p.add_argument("--json", default="push.json", metavar="OUT", help="JSON output (push.json)")
+    p.add_argument("--json", default="push.json", metavar="OUT",
+                   help="JSON output (push.json), checked before the walks")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=main)

@@ -140,7 +140,7 @@ _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]]
     ),
     (
         "turning",
-        "defaults, turning 10°/step (36 steps: a full circle)",
+        "defaults, turning 10°/step",  # the step count and the total turn are appended
         "- (future work)",
         36,
         9,
@@ -150,15 +150,28 @@ _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]]
 )
 
 
+def _turn_text(turn: float, steps: int) -> str:
+    """``"(36 steps: a full circle)"``, ``"(9 steps: 90°)"`` for a turn [rad] per step."""
+    total = round(math.degrees(turn) * steps, 6)
+    what = "a full circle" if abs(total) == 360.0 else f"{total:g}°"
+    return f"({steps} steps: {what})"
+
+
 def scenarios(quick: bool = False, base: WalkParameters | None = None) -> list[Scenario]:
     """The benchmark rows, in table order; ``quick`` uses the short step counts.
 
-    ``base`` supplies every parameter a scenario does not set (default :class:`WalkParameters`).
+    ``base`` supplies every parameter a scenario does not set (default :class:`WalkParameters`;
+    another robot's defaults: ``base=sim.walk.walk_parameters("talos")``). The scenarios' own
+    settings (gains, rates, reach bounds, the CoM height offset) are those of the thesis' and
+    this project's table, tuned on the bundled legs.
     """
     base = base or WalkParameters()
     rows = []
     for name, desc, thesis, steps, quick_steps, overrides, controllers in _TABLE:
+        n = quick_steps if quick else steps
+        turn = overrides.get("turn_per_step")
+        text = f"{desc} {_turn_text(float(turn), n)}" if isinstance(turn, float) else desc
         for ctrl in controllers:
-            params = replace(base, steps=quick_steps if quick else steps, controller=ctrl, **overrides)
-            rows.append(Scenario(name, desc, thesis, params))
+            params = replace(base, steps=n, controller=ctrl, **overrides)
+            rows.append(Scenario(name, text, thesis, params))
     return rows

@@ -289,7 +289,7 @@ def test_sim_robots_cli_lists_both(tmp_path: Path) -> None:
 def test_sim_robots_cli_bad_json_path_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
     assert sim_main(["robots", "--json", "/nonexistent_dir_zmp/x.json"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("--json:")
+    assert len(err) == 1 and err[0].startswith("error: --json")
 
 
 def test_wbc_qp_robot_imports_neither_mujoco_nor_sim() -> None:

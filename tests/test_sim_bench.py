@@ -65,7 +65,7 @@ def test_bench_cli_writes_json(tmp_path: object, monkeypatch: pytest.MonkeyPatch
     import sim.bench as bench
 
     row = Scenario("tiny", "one step", "-", WalkParameters(steps=1, controller="pinv", **FAST))
-    monkeypatch.setattr(bench, "scenarios", lambda quick=False: [row])
+    monkeypatch.setattr(bench, "scenarios", lambda quick=False, base=None: [row])
     out = tmp_path / "b.json"  # type: ignore[operator]
     assert sim_main(["bench", "--quick", "--workers", "1", "--json", str(out), "--no-progress"]) == 0
     d = json.loads(out.read_text())

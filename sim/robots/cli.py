@@ -8,11 +8,6 @@ sole spacing [m], base height [m], and whether it is available (and why not: e.g
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import sys
-import tempfile
-from pathlib import Path
 
 from sim.robots import list_robots
 
@@ -37,27 +32,21 @@ def format_rows(rows: list[dict[str, object]]) -> str:
     return "\n".join(lines)
 
 
-def _write_json(path: Path, rows: list[dict[str, object]]) -> None:
-    path = path.resolve()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(rows, f, indent=2)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def main(args: argparse.Namespace) -> int:
-    """Print the robot table; write ``--json``. Exit 2 (one stderr line) on a bad --json path."""
-    if args.json is not None and not Path(args.json).resolve().parent.is_dir():
-        print(f"--json: directory of {args.json!r} does not exist", file=sys.stderr)
-        return 2
+    """Print the robot table; write ``--json``. Exit 2 (one stderr line) on a bad --json path,
+    checked before the robots are loaded."""
+    from lipm_opt.io import OutputPathError
+    from sim.cli import check_json, fail, write_json
+
+    if args.json is not None:
+        try:
+            check_json(args.json)
+        except OutputPathError as exc:
+            return fail(exc)
     rows = list_robots()
     print(format_rows(rows))
     if args.json is not None:
-        _write_json(Path(args.json), rows)
+        write_json(args.json, rows)
     return 0
 
 
