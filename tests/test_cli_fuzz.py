@@ -2,13 +2,14 @@
 negatives, 1e308 and out-of-range values; each must exit 2 with exactly one line on stderr that
 names the flag, no traceback, and nothing run.
 
-The table is per (CLI, flag): add a row for a new flag (sim's CLIs can join: give the import path
-of a ``main(argv) -> int`` and the fixed leading arguments). Runs in-process through ``main(argv)``;
-a few cases go through a subprocess end to end.
+The table is per (CLI, flag): add a row for a new flag (the import path of a ``main(argv) -> int``
+and the fixed leading arguments); lipm_opt's and sim's CLIs (stand, walk, push, bench, robots).
+Runs in-process through ``main(argv)``; a few cases go through a subprocess end to end.
 """
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import subprocess
 import sys
@@ -43,6 +44,17 @@ PERIOD = ("lipm_opt.__main__:main", ("period",))
 STEP = ("lipm_opt.__main__:main", ("step",))
 BENCH = ("lipm_opt.bench:main", ())
 INTS = ("1.5", "1e9", "10**9", "True", "-1", "0", "1000000000")
+
+SIM = "sim.__main__:main"
+WALK = (SIM, ("walk", "--steps", "1"))
+STAND = (SIM, ("stand", "--seconds", "0.01"))
+SIM_BENCH = (SIM, ("bench", "--quick", "--no-progress"))
+PUSH = (SIM, ("push", "--quick", "--no-progress"))
+ROBOTS = (SIM, ("robots",))
+SIM_INTS = ("1.5", "1e9", "10**9", "True", "-1")
+ROBOT_BAD = ("bogus", "", "nope.toml", "missing/bot.toml", "LEGS")
+JSON_BAD = ("x.txt", "noext", ".", "/", "/proc/x/w.json", "missing/w.json")
+VIDEO_BAD = ("w.avi", "w", "w.mp3", ".", "/proc/x/w.gif", "missing/w.gif")
 
 FLAGS = [
     Flag(*PERIOD, "--height", 1, ("0", "-0.59", "1e-320", "100")),
@@ -88,6 +100,57 @@ FLAGS = [
         ("x.txt", "noext", ".", "/", "/proc/x/b.json", "missing/b.json"),
         numeric=False,
     ),
+    # python -m sim walk (ranges of sim.walk.add_arguments = those of WalkParameters)
+    Flag(*WALK, "--robot", 1, ROBOT_BAD, numeric=False),
+    Flag(*WALK, "--controller", 1, ("QP", "mpc", ""), numeric=False),
+    Flag(*WALK, "--qp-solver", 1, ("nope", "", "OSQP"), numeric=False),
+    Flag(*WALK, "--steps", 1, (*SIM_INTS, "100001", "1000000000"), valid="1"),
+    Flag(*WALK, "--period", 1, ("0", "-1", "0.19", "5.5")),
+    Flag(*WALK, "--double-support-ratio", 1, ("0", "-0.1", "0.95", "1.5")),
+    Flag(*WALK, "--single-support-length", 1, ("-0.2", "0.2")),
+    Flag(*WALK, "--step-length", 1, ("-0.31", "0.61", "5")),
+    Flag(*WALK, "--step-width", 1, ("-0.01", "0.41")),
+    Flag(*WALK, "--swing-height", 1, ("0", "-0.05", "0.21")),
+    Flag(*WALK, "--turn", 1, ("25", "-21", "20.5", "360")),
+    Flag(*WALK, "--velocity-policy", 1, ("psychic", "Thesis", ""), numeric=False),
+    Flag(*WALK, "--control-rate", 1, ("0", "-150", "49", "1001")),
+    Flag(*WALK, "--gain-time", 1, ("0", "-0.008", "0.051", "0.02")),
+    Flag(*WALK, "--seed", 1, (*SIM_INTS, "4294967296"), valid="0"),
+    Flag(*WALK, "--ft-noise", 1, ("-1", "101")),
+    Flag(*WALK, "--ft-torque-noise", 1, ("-1", "11")),
+    Flag(*WALK, "--load-feedforward", 1, ("pid", ""), numeric=False),
+    Flag(*WALK, "--base-state", 1, ("guess", ""), numeric=False),
+    Flag(*WALK, "--imu-noise", 1, ("-0.01", "0.2")),
+    Flag(*WALK, "--gyro-noise", 1, ("-0.01", "1.1")),
+    Flag(*WALK, "--gyro-bias", 3, ("-0.11", "0.2"), valid="0.0"),
+    Flag(*WALK, "--json", 1, JSON_BAD, numeric=False),
+    Flag(*WALK, "--plots", 1, ("/proc/x/plots", "missing/plots", ""), numeric=False),
+    Flag(*WALK, "--video", 1, VIDEO_BAD, numeric=False),
+    # python -m sim stand
+    Flag(*STAND, "--robot", 1, ROBOT_BAD, numeric=False),
+    Flag(*STAND, "--seconds", 1, ("0", "-1", "1e-9", "0.0005", "3601")),
+    Flag(*STAND, "--video", 1, VIDEO_BAD, numeric=False),
+    # python -m sim bench
+    Flag(*SIM_BENCH, "--robot", 1, ROBOT_BAD, numeric=False),
+    Flag(*SIM_BENCH, "--workers", 1, (*SIM_INTS, "0", "65"), valid="1"),
+    Flag(*SIM_BENCH, "--json", 1, JSON_BAD, numeric=False),
+    Flag(*SIM_BENCH, "--only", 2, ("bogus", "", "Turning"), numeric=False, valid="turning"),
+    # python -m sim push
+    Flag(*PUSH, "--robot", 1, ROBOT_BAD, numeric=False),
+    Flag(*PUSH, "--controller", 1, ("QP", ""), numeric=False),
+    Flag(*PUSH, "--velocity-policy", 1, ("psychic", ""), numeric=False),
+    Flag(*PUSH, "--direction", 1, ("z", "+x", "", "X"), numeric=False),
+    Flag(*PUSH, "--force", 1, ("-1", "10001")),
+    Flag(*PUSH, "--duration", 1, ("0", "-0.1", "1.5", "0.0001")),
+    Flag(*PUSH, "--step", 1, (*SIM_INTS, "0", "5", "100001"), valid="1"),
+    Flag(*PUSH, "--phase", 1, ("-0.1", "1", "1.5")),
+    Flag(*PUSH, "--steps", 1, (*SIM_INTS, "0", "100001"), valid="4"),
+    Flag(*PUSH, "--max-force", 1, ("0", "-1", "10001")),
+    Flag(*PUSH, "--resolution", 1, ("0", "-1", "1e-300", "0.5", "10001", "500")),
+    Flag(*PUSH, "--workers", 1, (*SIM_INTS, "0", "65"), valid="1"),
+    Flag(*PUSH, "--json", 1, JSON_BAD, numeric=False),
+    # python -m sim robots
+    Flag(*ROBOTS, "--json", 1, JSON_BAD, numeric=False),
 ]
 
 
@@ -154,6 +217,22 @@ def test_fuzz_covers_every_value_taking_flag():
         assert taking <= covered, taking - covered
 
 
+def test_fuzz_covers_every_value_taking_sim_flag():
+    """Every value-taking flag of python -m sim stand|walk|push|bench|robots has a row."""
+    from sim.__main__ import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    for name, parser in sub.choices.items():
+        taking = {
+            a.option_strings[-1]
+            for a in parser._actions
+            if a.option_strings and a.nargs != 0 and a.dest != "help"
+            and not isinstance(a, argparse.BooleanOptionalAction)
+        }  # fmt: skip
+        covered = {f.flag for f in FLAGS if f.cli == SIM and f.prefix[0] == name}
+        assert taking and taking <= covered, (name, taking - covered)
+
+
 @pytest.mark.parametrize(
     "argv",
     [
@@ -161,6 +240,8 @@ def test_fuzz_covers_every_value_taking_flag():
         ["-m", "lipm_opt", "period", "--plot", "f.xyz"],
         ["-m", "lipm_opt.bench", "--calls", "1000000000"],
         ["-m", "lipm_opt.bench", "--out", "/proc/x/b.json"],
+        ["-m", "sim", "walk", "--seed", "-1"],
+        ["-m", "sim", "bench", "--quick", "--only", "turning", "bogus"],
     ],
 )
 def test_end_to_end_subprocess(argv: list[str]):
