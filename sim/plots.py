@@ -9,18 +9,22 @@
 * ``footprints.png``: foot boxes at their landings, support polygons and the ZMP path in the
   ground plane (the layout of figure 4.9).
 
-Every figure is written with matplotlib's Agg backend (no display needed).
+Every figure is written with matplotlib's Agg backend (no display needed), atomically (a
+temporary file renamed onto the target). The foot boxes are the report's
+(:attr:`sim.walk.WalkReport.foot_half_size`, ``foot_offset``: the model's contact boxes).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from lipm_opt.io import atomic_write
 from sim.walk import PHASES, WalkReport
 
-__all__ = ["FIGURES", "write_plots"]
+__all__ = ["FIGURES", "footprints_figure", "replanning_title", "write_plots"]
 
 #: File names written by :func:`write_plots`, with the thesis figures they correspond to.
 FIGURES: dict[str, str] = {
@@ -31,8 +35,90 @@ FIGURES: dict[str, str] = {
     "footprints.png": "figure 4.9 (layout)",
 }
 
-_FOOT_HALF = (0.105, 0.07)  # foot box half sizes [m], replaced by the model's in write_plots
-_FOOT_OFFSET = {"left": (0.025, 0.01), "right": (0.025, -0.01)}
+
+def _save(fig: Any, path: Path) -> None:
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
+
+
+def replanning_title(report: WalkReport) -> str:
+    """The title of ``replanning.png``: what the figure shows for this run."""
+    p = report.params
+    n = min(4, len(report.steps))
+    what = (
+        "each replanned reference restarts at the measured CoM"
+        if p.replan
+        else "one plan of all steps (no replanning): the reference never restarts"
+    )
+    return f"CoM y around the first {n} step starts (dotted) - {what} ({FIGURES['replanning.png']})"
+
+
+def _box(report: WalkReport, x: float, y: float, side: str, yaw: float = 0.0) -> np.ndarray:
+    """The foot box's corners (4, 2) [m] with the sole at (x, y) and heading ``yaw`` [rad] (the
+    report's foot geometry: half sizes and the box centre's offset in the sole frame)."""
+    assert report.foot_half_size is not None and report.foot_offset is not None
+    hx, hy = report.foot_half_size
+    ox, oy = report.foot_offset[side]
+    local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]]) + np.array([ox, oy])
+    c, s = np.cos(yaw), np.sin(yaw)
+    return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+
+def footprints_figure(report: WalkReport) -> Any:
+    """Footprints, stance polygons, ZMP and CoM paths in the ground plane (figure 4.9's layout).
+
+    The axes are tight around the foot boxes and paths (2 cm margin, equal aspect, the figure
+    sized to the walk's extent) and the legend is outside the axes, in a strip below them. Needs the
+    report's foot geometry (raises ValueError without it).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    if report.foot_half_size is None or report.foot_offset is None:
+        raise ValueError("report: footprints need foot_half_size and foot_offset (the model's feet)")
+    lg = report.log
+    feet = lg["feet"]
+    prints = [(feet[0, 0:2], "left", 0.0), (feet[0, 3:5], "right", 0.0)]  # at home
+    for r in report.steps:
+        if r["landing"] is not None:
+            side = "right" if r["stance"] == "left" else "left"
+            prints.append((np.asarray(r["landing"]), side, float(r.get("landing_yaw", 0.0))))
+    boxes = [(_box(report, float(x), float(y), side, yaw), side) for (x, y), side, yaw in prints]
+    stance = [
+        _box(report, *map(float, r["stance_foot"]), r["stance"], float(r.get("heading", 0.0)))
+        for r in report.steps
+    ]
+    pts = np.concatenate([b for b, _ in boxes] + [lg[k][:, :2] for k in ("zmp_ref", "zmp", "com")])
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    pad = 0.02
+    (x0, y0), (x1, y1) = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    width = 12.0
+    height = min(10.0, max(2.0, width * (y1 - y0) / (x1 - x0))) + 1.2  # + title and legend
+    fig, ax = plt.subplots(figsize=(width, height))
+    for b, side in boxes:
+        col = "C2" if side == "left" else "C4"
+        ax.add_patch(Polygon(b, closed=True, fill=False, ec=col, lw=1.0))
+    for b in stance:
+        ax.add_patch(Polygon(b, closed=True, fc="C5", alpha=0.08, ec="none"))
+    ax.plot([], [], color="C2", lw=1.0, label="left foot")
+    ax.plot([], [], color="C4", lw=1.0, label="right foot")
+    ax.fill([], [], fc="C5", alpha=0.3, label="single-support polygon")
+    ax.plot(lg["zmp_ref"][:, 0], lg["zmp_ref"][:, 1], "C1--", lw=1.0, label="ZMP reference")
+    ax.plot(lg["zmp"][:, 0], lg["zmp"][:, 1], "C0", lw=0.8, label="ZMP measured (filtered)")
+    ax.plot(lg["com"][:, 0], lg["com"][:, 1], "k", lw=0.8, label="CoM")
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(alpha=0.3)
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=6, fontsize=8, frameon=False)
+    ax.set_title(f"Footprints, stance polygons, ZMP and CoM: {_title(report)}")
+    fig.tight_layout(rect=(0.0, 0.4 / height, 1.0, 1.0))  # the legend's strip below the axes
+    return fig
 
 
 def _title(report: WalkReport) -> str:
@@ -63,7 +149,6 @@ def write_plots(report: WalkReport, directory: str | Path) -> list[Path]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Polygon
 
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
@@ -88,7 +173,7 @@ def write_plots(report: WalkReport, directory: str | Path) -> list[Path]:
     axes[0].set_title(f"CoM tracking ({FIGURES['com.png']}): {title}")
     fig.tight_layout()
     paths.append(out / "com.png")
-    fig.savefig(paths[-1], dpi=110)
+    _save(fig, paths[-1])
     plt.close(fig)
 
     # ZMP tracking (4.14, 5.2)
@@ -105,7 +190,7 @@ def write_plots(report: WalkReport, directory: str | Path) -> list[Path]:
     axes[0].set_title(f"ZMP tracking ({FIGURES['zmp.png']}): {title}")
     fig.tight_layout()
     paths.append(out / "zmp.png")
-    fig.savefig(paths[-1], dpi=110)
+    _save(fig, paths[-1])
     plt.close(fig)
 
     # Close look at replanning (5.3): CoM y around the first few step starts.
@@ -114,7 +199,8 @@ def write_plots(report: WalkReport, directory: str | Path) -> list[Path]:
     lo = (starts[0] - 0.3) if starts else t[0]
     hi = (starts[-1] + 0.3) if starts else t[-1]
     m = (t >= lo) & (t <= hi)
-    ax.plot(t[m], lg["com_ref"][m, 1], "C1.", ms=2, label="reference (replanned)")
+    ref_label = "reference (replanned)" if report.params.replan else "reference (one plan)"
+    ax.plot(t[m], lg["com_ref"][m, 1], "C1.", ms=2, label=ref_label)
     ax.plot(t[m], lg["com"][m, 1], "C0", lw=1.0, label="actual")
     for s in starts:
         ax.axvline(s, color="0.5", lw=0.8, ls=":")
@@ -122,10 +208,10 @@ def write_plots(report: WalkReport, directory: str | Path) -> list[Path]:
     ax.set_ylabel("$y_c$ [m]")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left")
-    ax.set_title(f"CoM y at the step starts ({FIGURES['replanning.png']})")
+    ax.set_title(replanning_title(report), fontsize=10)
     fig.tight_layout()
     paths.append(out / "replanning.png")
-    fig.savefig(paths[-1], dpi=110)
+    _save(fig, paths[-1])
     plt.close(fig)
 
     # Swing foot in the stance frame (5.4).
@@ -151,43 +237,13 @@ def write_plots(report: WalkReport, directory: str | Path) -> list[Path]:
     axes[0].set_title(f"Swing foot in the stance foot frame ({FIGURES['swing.png']})")
     fig.tight_layout()
     paths.append(out / "swing.png")
-    fig.savefig(paths[-1], dpi=110)
+    _save(fig, paths[-1])
     plt.close(fig)
 
     # Footprints, support polygons and the ZMP path (4.9 layout).
-    fig, ax = plt.subplots(figsize=(12, 4.5))
-    hx, hy = report.foot_half_size if report.foot_half_size is not None else _FOOT_HALF
-
-    def box(x: float, y: float, side: str) -> np.ndarray:
-        ox, oy = _FOOT_OFFSET[side] if report.foot_offset is None else report.foot_offset[side]
-        cx, cy = x + ox, y + oy
-        return np.array([[cx - hx, cy - hy], [cx + hx, cy - hy], [cx + hx, cy + hy], [cx - hx, cy + hy]])
-
-    feet = lg["feet"]
-    first = {"left": feet[0, 0:2], "right": feet[0, 3:5]}
-    prints = [(first["left"], "left"), (first["right"], "right")]
-    for r in report.steps:
-        if r["landing"] is not None:
-            side = "right" if r["stance"] == "left" else "left"
-            prints.append((np.asarray(r["landing"]), side))
-    for (x, y), side in prints:
-        col = "C2" if side == "left" else "C4"
-        ax.add_patch(Polygon(box(x, y, side), closed=True, fill=False, ec=col, lw=1.0))
-    for r in report.steps:  # single-support polygons: the stance foot box
-        x, y = r["stance_foot"]
-        ax.add_patch(Polygon(box(x, y, r["stance"]), closed=True, fc="C5", alpha=0.08, ec="none"))
-    ax.plot(lg["zmp_ref"][:, 0], lg["zmp_ref"][:, 1], "C1--", lw=1.0, label="ZMP reference")
-    ax.plot(lg["zmp"][:, 0], lg["zmp"][:, 1], "C0", lw=0.8, label="ZMP measured (filtered)")
-    ax.plot(lg["com"][:, 0], lg["com"][:, 1], "k", lw=0.8, label="CoM")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
-    ax.autoscale_view()
-    ax.set_title(f"Footprints (left green, right purple), stance polygons, ZMP and CoM: {title}")
-    fig.tight_layout()
-    paths.append(out / "footprints.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    if report.foot_half_size is not None and report.foot_offset is not None:
+        fig = footprints_figure(report)
+        paths.append(out / "footprints.png")
+        _save(fig, paths[-1])
+        plt.close(fig)
     return paths

@@ -336,11 +336,16 @@ class VideoRecorder:
 
 @contextlib.contextmanager
 def video_frames(
-    model: mujoco.MjModel, data: mujoco.MjData, path: str | Path, fps: float = 30.0
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    path: str | Path,
+    fps: float = 30.0,
+    size: tuple[int, int] = (640, 480),
 ) -> Iterator[Callable[[], None]]:
-    """Record ``path`` while the block runs: yields ``capture()``, to call after every physics
-    step (a frame is taken when one is due at ``data.time``); the first frame is taken at entry.
-    The file is complete when the block ends; an exception drops it."""
-    with VideoRecorder(model, path, fps=fps) as rec:
+    """Record ``path`` (``size`` = width, height [px]) while the block runs: yields
+    ``capture()``, to call after every physics step (a frame is taken when one is due at
+    ``data.time``); the first frame is taken at entry. The file is complete when the block
+    ends; an exception drops it."""
+    with VideoRecorder(model, path, width=size[0], height=size[1], fps=fps) as rec:
         rec.capture(data)
         yield lambda: rec.capture(data)

@@ -253,7 +253,8 @@ class WalkReport:
         rows = [
             f"walk: {p.controller}{'/' + p.qp_solver if p.controller == 'qp' else ''}, "
             f"T = {p.period:g} s, r = {p.double_support_ratio:g}, d_ss = {p.single_support_length:g} m, "
-            f"Δx = {p.step_length:g} m, policy {p.velocity_policy}, "
+            f"Δx = {p.step_length:g} m (foot advance d_ss + Δx = "
+            f"{p.single_support_length + p.step_length:.3g} m), policy {p.velocity_policy}, "
             f"stabilizer {'on' if p.stabilizer else 'off'}, replan {'on' if p.replan else 'off'}, "
             f"z_ref {'constant' if p.constant_height else 'reset per step'}, {p.control_rate:g} Hz",
             f"  steps                {self.steps_completed} / {p.steps} completed; {status}",
@@ -263,7 +264,17 @@ class WalkReport:
             f"  ZMP RMS error        xy {f('zmp_rms_xy', mm)} mm (filtered), "
             f"raw {f('zmp_rms_xy_raw', mm)} mm",
             f"  ZMP margin min       {f('zmp_margin_min', mm)} mm (raw F/T), "
-            f"{f('zmp_margin_min_filtered', mm)} mm (filtered)",
+            f"{f('zmp_margin_min_filtered', mm)} mm (filtered; < 0: outside the support)",
+            *(
+                [
+                    "                       the filtered ZMP lags (low-pass 4.17): at each liftoff "
+                    "the support shrinks to the stance foot a few ms before it follows (a fall "
+                    f"needs {p.zmp_grace_time:g} s outside)"
+                ]
+                if (m.get("zmp_margin_min_filtered") or 0.0) < 0.0
+                and not (self.fell and self.fall_cause == FallCause.ZMP_OUTSIDE_SUPPORT)
+                else []
+            ),
             f"  swing RMS error      {f('swing_rms', mm)} mm",
             *(
                 [
@@ -833,10 +844,16 @@ def check_outputs(args: argparse.Namespace) -> None:
         check_video(args.video)
 
 
-def run_recorded(sim: WalkSimulation, viewer: bool, video: str | None) -> WalkReport:
-    """Run ``sim`` to its end, in the viewer or recording ``video``; the report is taken at the
-    run's end, before the video's closing frames (0.5 s past the end), so a recording does not
-    change what it records (issue 13, item 7)."""
+def run_recorded(
+    sim: WalkSimulation,
+    viewer: bool,
+    video: str | None,
+    size: tuple[int, int] = (640, 480),
+    fps: float = 30.0,
+) -> WalkReport:
+    """Run ``sim`` to its end, in the viewer or recording ``video`` (``size`` [px], ``fps``); the
+    report is taken at the run's end, before the video's closing frames (0.5 s past the end), so
+    a recording does not change what it records (issue 13, item 7)."""
     if not viewer and video is None:
         return sim.run()
     from sim.render import run_viewer, video_frames
@@ -849,7 +866,7 @@ def run_recorded(sim: WalkSimulation, viewer: bool, video: str | None) -> WalkRe
         ep.wall_time += time.perf_counter() - start
         return sim.report()
     assert video is not None
-    with video_frames(sim.model, sim.data, video) as capture:
+    with video_frames(sim.model, sim.data, video, fps=fps, size=size) as capture:
         while sim.step():
             capture()
         ep.wall_time += time.perf_counter() - start

@@ -1,0 +1,282 @@
+"""Issue 13 regressions of the sim command lines and outputs (issue 9 item 5: ``--robot``).
+
+Each test names the issue-13 item it pins. The references are independent of the code under
+test: the GIF file as Pillow decodes it against k / fps, a walk without a recording against the
+same walk with one, MuJoCo's model against the descriptions, figure geometry against the report.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim.__main__ import main as sim_main
+from sim.walk import WalkParameters, WalkSimulation, run_recorded
+
+FAST = {"settle_time": 0.1, "start_duration": 0.8, "start_transfer": 0.3, "hold_time": 0.3}
+#: Report fields that a recording may change: the wall clock (rendering takes time).
+FPS = 7.5
+CLOCK = {"wall_time", "real_time_factor", "tick_us_median", "tick_us_p90"}
+
+
+def _one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert captured.out == "" and len(lines) == 1 and lines[0].startswith("error: "), captured
+    return lines[0]
+
+
+# ----------------------------------------------------------------------------- item 7: video
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, dict, Path]:
+    params = WalkParameters(steps=1, controller="pinv", **FAST)
+    plain = WalkSimulation(params).run().summary()
+    gif = tmp_path_factory.mktemp("video") / "walk.gif"
+    sim = WalkSimulation(params)
+    # 7.5 fps: 13.3 cs per frame, so the delays must alternate (offscreen frames are slow here)
+    with_video = run_recorded(sim, False, str(gif), size=(64, 48), fps=FPS).summary()
+    return plain, with_video, gif
+
+
+def test_recording_does_not_change_the_report(recorded: tuple[dict, dict, Path]) -> None:
+    plain, with_video, _ = recorded
+    assert plain.keys() == with_video.keys()
+    for key in plain.keys() - CLOCK:
+        assert with_video[key] == plain[key], key  # bit for bit: same physics, same ticks
+    # settle, start, one step, the stop step and the hold: the run's end, not the video's
+    end = FAST["settle_time"] + FAST["start_duration"] + 2 * 1.0 + FAST["hold_time"]
+    assert plain["sim_time"] == pytest.approx(end, abs=2e-3) and plain["stopped"]
+
+
+def test_gif_frames_play_at_the_recorded_fps(recorded: tuple[dict, dict, Path]) -> None:
+    from PIL import Image
+
+    plain, _, gif = recorded
+    with Image.open(gif) as im:
+        delays = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            delays.append(im.info["duration"])
+    n = len(delays)
+    # Frames every 1/fps of simulated time from t = 0 to the run's end + 0.5 s of closing frames.
+    assert n == math.floor((plain["sim_time"] + 0.5) * FPS + 1e-6) + 1
+    starts = np.concatenate([[0], np.cumsum(delays)])  # ms, as a player shows them
+    exact = 1000.0 * np.arange(n + 1) / FPS
+    assert np.abs(starts - exact).max() <= 5.0  # each frame within half a centisecond
+    assert set(delays) == {130, 140}  # 13 or 14 cs, never a constant 130 ms (2.5 % fast)
+    assert not list(gif.parent.glob(".*tmp*"))  # written atomically, no temporary left
+
+
+def test_gif_delays_round_to_the_frame_times() -> None:
+    from sim.render import gif_delays_cs
+
+    for fps in (24.0, 25.0, 30.0, 60.0, 7.0):
+        d = gif_delays_cs(300, fps)
+        t = np.cumsum(d)
+        np.testing.assert_array_equal(t, np.round(100.0 * np.arange(1, 301) / fps))
+
+
+def test_failed_recording_leaves_no_file(tmp_path: Path) -> None:
+    from sim.render import video_frames
+    from sim.stand import StandSimulation
+
+    sim = StandSimulation()
+    out = tmp_path / "x.gif"
+    with pytest.raises(RuntimeError, match="boom"), video_frames(sim.model, sim.data, out) as cap:
+        sim.step()
+        cap()
+        raise RuntimeError("boom")
+    assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------------- items 8, 10, 16: stand
+def test_stand_below_one_physics_step_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    from sim.stand import StandParameterError, StandParams, StandSimulation
+
+    with pytest.raises(StandParameterError, match=r"\[0\.001, 3600\] s .*one physics step"):
+        StandSimulation(StandParams(seconds=5e-4))
+    assert sim_main(["stand", "--seconds", "1e-9"]) == 2
+    assert "--seconds must be within [0.001, 3600] s" in _one_line_error(capsys)
+
+
+def test_stand_prints_fell_no_plainly(capsys: pytest.CaptureFixture[str]) -> None:
+    assert sim_main(["stand", "--seconds", "0.05"]) == 0
+    out = capsys.readouterr().out
+    assert "  fell                  no\n" in out and "CoM below" not in out
+
+
+def test_stand_talos_through_its_description(capsys: pytest.CaptureFixture[str]) -> None:
+    from sim.robots import get_robot
+    from sim.stand import StandParams, StandSimulation
+
+    desc = get_robot("talos")
+    sim = StandSimulation(StandParams(seconds=0.3, robot="talos"))
+    for _ in range(300):
+        sim.step()
+    rep = sim.report()
+    assert not rep.fell and rep.seconds == pytest.approx(0.3)
+    # CoM height of the description's home (Pinocchio) against MuJoCo's, and 2/3 of it to fall.
+    assert rep.com[2] == pytest.approx(desc.com_height, abs=3e-3)
+    assert rep.fall_height == pytest.approx(2.0 / 3.0 * desc.com_height, abs=2e-3)
+    assert rep.foot_slip.max() < 1e-3 and rep.contact_fraction.min() == 1.0
+    # Standing still, the force-torque ZMP is under the CoM and the feet carry the weight.
+    assert rep.zmp_com_distance < 2e-3
+    weight = float(sim.model.body_subtreemass[0]) * 9.81
+    assert rep.final.normal_force.sum() == pytest.approx(weight, rel=0.02)
+    assert sim_main(["stand", "--robot", "talos", "--seconds", "0.05"]) == 0
+    assert capsys.readouterr().out.startswith("stand: talos, 0.050 s")
+
+
+def test_viewer_without_display_suggests_gif(monkeypatch: pytest.MonkeyPatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    from sim import render
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(render.sys, "platform", "linux")
+    for cmd in (["stand"], ["walk", "--steps", "1"]):
+        assert sim_main([*cmd, "--viewer"]) == 2
+        line = _one_line_error(capsys)
+        assert "needs a display" in line and "--video out.gif" in line
+
+
+# ------------------------------------------------------------------- items 10, 11, 14: walk
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["--seed", "-1"], "--seed must be an integer in [0, 4294967295]"),
+        (["--video", "w.avi"], ".gif or .mp4 (got '.avi'); .gif needs only Pillow"),
+        (["--video", "w"], "imageio-ffmpeg"),
+        (["--turn", "25"], "--turn must be a number in [-20, 20] deg, got '25'"),
+        (["--double-support-ratio", "0.95"], "--double-support-ratio must be a number in (0, 0.9]"),
+        (["--json", "missing/w.json"], "--json missing/w.json: the directory 'missing' does not exist"),
+        (["--json", "."], "--json .: is a directory"),
+        (["--qp-solver", "nope"], "--qp-solver must be one of the installed solvers"),
+        (["--zmp-constraint", "--controller", "pinv"], "--zmp-constraint needs --controller qp"),
+        (["--gain-time", "0.05"], "--gain-time must be < 2 / max gain"),
+    ],
+)
+def test_walk_errors_name_the_flag_before_the_run(
+    argv: list[str], expected: str, capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch
+) -> None:  # type: ignore[no-untyped-def]
+    monkeypatch.chdir(tmp_path)
+    assert sim_main(["walk", "--steps", "1", *argv]) == 2
+    line = _one_line_error(capsys)
+    assert expected in line, line
+    assert "double_support_ratio" not in line and "turn_per_step" not in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_walk_plots_into_a_file_is_refused_before_the_run(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert sim_main(["walk", "--steps", "1", "--plots", str(f)]) == 2
+    assert "is an existing file; it must name a directory" in _one_line_error(capsys)
+    assert f.read_text() == "x"
+
+
+def test_talos_turn_limit_in_degrees(capsys: pytest.CaptureFixture[str]) -> None:
+    from sim.robots import get_robot
+
+    # The limit: 2/3 of the smallest hip-yaw bound of Talos' URDF (independently, from its model).
+    bound = min(min(-lo, hi) for lo, hi in get_robot("talos").hip_yaw_range.values())
+    limit = math.degrees(2.0 / 3.0 * bound)
+    assert sim_main(["walk", "--robot", "talos", "--steps", "1", "--turn", "15"]) == 2
+    line = _one_line_error(capsys)
+    assert f"[-{limit:.4g}, {limit:.4g}] deg per step for robot 'talos'" in line and "rad" not in line
+
+
+def test_walk_help_states_the_steps_bound(capsys: pytest.CaptureFixture[str]) -> None:
+    assert sim_main(["walk", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "walking steps, 0..100000" in text and "memory is bounded" in text
+
+
+def test_walk_json_strict_and_summary_explains_the_margin(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "w.json"
+    assert sim_main(["walk", "--steps", "2", "--controller", "pinv", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    d = json.loads(out.read_text(), parse_constant=lambda c: pytest.fail(f"non-JSON {c}"))
+    assert d["steps_completed"] == 2 and not d["fell"]
+    p = d["parameters"]
+    header = text.splitlines()[0]
+    advance = p["single_support_length"] + p["step_length"]
+    assert f"Δx = {p['step_length']:g} m (foot advance d_ss + Δx = {advance:.3g} m)" in header
+    # The mean step the summary prints is that advance (the measured landings).
+    assert d["mean_step_length"] == pytest.approx(advance, abs=0.01)
+    filtered = d["zmp_margin_min_filtered"]
+    assert filtered < 0.0 < d["zmp_margin_min"]  # the filtered ZMP lags: negative in a good walk
+    assert "the filtered ZMP lags (low-pass 4.17)" in text
+    assert not list(tmp_path.glob(".*tmp"))
+
+
+# ------------------------------------------------------------------------ items 9, 12: push
+def test_push_max_force_and_resolution_checked_in_every_mode(capsys) -> None:  # type: ignore[no-untyped-def]
+    from sim.push import Push, PushError, search_max_force
+
+    for mode in ([], ["--search"], ["--grid"]):
+        assert sim_main(["push", "--quick", *mode, "--max-force", "nan"]) == 2
+        assert "--max-force must be a number in (0, 10000] N" in _one_line_error(capsys)
+    assert sim_main(["push", "--search", "--resolution", "1e-300"]) == 2
+    assert "--resolution must be a number in [1, 10000] N" in _one_line_error(capsys)
+    with pytest.raises(PushError, match=r"resolution must be a finite number in \[1, 400\] N"):
+        search_max_force(WalkParameters(steps=2), Push(0.0, step=1), 400.0, 1e-300)
+
+
+def test_push_talos(tmp_path: Path) -> None:
+    """``sim push --robot talos``: a push of 100 N on Talos' base, its impulse by momentum."""
+    from sim.push import Push, PushSimulation, push_parameters
+    from sim.walk import walk_parameters
+
+    params = replace(push_parameters("qp", "thesis", 2, robot="talos"), **FAST)
+    assert params == replace(walk_parameters("talos", steps=2), **FAST)  # its own defaults
+    sim = PushSimulation(params, Push(100.0, "y", duration=0.05, step=1))
+    assert sim.base_id == sim.walk.plant.base_id
+    res = sim.run()
+    assert res.applied and res.impulse == pytest.approx(5.0)
+    assert res.survived and res.report.steps_completed == 2
+    # The CLI on the same robot, checked up to the walk (a bad step for its 2 steps).
+    assert sim_main(["push", "--robot", "talos", "--steps", "2", "--step", "3"]) == 2
+
+
+# ------------------------------------------------------------------------ items 9, 17: bench
+def test_bench_only_names_every_unknown_scenario(capsys: pytest.CaptureFixture[str]) -> None:
+    assert sim_main(["bench", "--quick", "--only", "turning", "bogus", "nope"]) == 2
+    line = _one_line_error(capsys)
+    assert "unknown scenario(s) 'bogus', 'nope'" in line and "turning" in line
+
+
+def test_turning_row_text_matches_its_step_count() -> None:
+    from sim.scenarios import scenarios
+
+    for quick in (False, True):
+        row = next(s for s in scenarios(quick) if s.name == "turning")
+        total = math.degrees(row.params.turn_per_step) * row.params.steps
+        text = "a full circle" if round(total) == 360 else f"{total:g}°"
+        assert row.description.endswith(f"({row.params.steps} steps: {text})"), row.description
+    assert next(s.description for s in scenarios(True) if s.name == "turning").endswith("90°)")
+
+
+def test_bench_talos_on_its_defaults(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import sim.bench as bench
+    from sim.scenarios import scenarios
+    from sim.walk import walk_parameters
+
+    base = walk_parameters("talos")
+    rows = scenarios(True, base)
+    for r in rows:  # every field a scenario does not set comes from Talos' defaults
+        assert r.params.robot == "talos" and r.params.step_width == base.step_width
+    shortened = [r._replace(params=replace(r.params, steps=1, **FAST)) for r in rows]
+    monkeypatch.setattr(bench, "scenarios", lambda quick=False, base=None: shortened)
+    out = tmp_path / "b.json"
+    argv = ["bench", "--robot", "talos", "--quick", "--only", "stabilizer", "--workers", "1"]
+    assert sim_main([*argv, "--json", str(out), "--no-progress"]) == 0
+    d = json.loads(out.read_text())
+    assert d["robot"] == "talos" and d["command"].endswith("--robot talos")
+    assert [r["parameters"]["controller"] for r in d["results"]] == ["pinv", "qp"]
+    for r in d["results"]:
+        assert r["parameters"]["robot"] == "talos" and r["steps_completed"] == 1
