@@ -280,3 +280,93 @@ def test_bench_talos_on_its_defaults(tmp_path: Path, monkeypatch: pytest.MonkeyP
     assert [r["parameters"]["controller"] for r in d["results"]] == ["pinv", "qp"]
     for r in d["results"]:
         assert r["parameters"]["robot"] == "talos" and r["steps_completed"] == 1
+
+
+# ------------------------------------------------------------------------------ item 17: plots
+@pytest.fixture(scope="module")
+def two_steps() -> tuple[WalkSimulation, object]:
+    sim = WalkSimulation(WalkParameters(steps=2, controller="pinv", **FAST))
+    return sim, sim.run()
+
+
+def test_footprints_tight_legend_outside_boxes_from_the_model(two_steps) -> None:  # type: ignore[no-untyped-def]
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    from sim.plots import footprints_figure
+
+    sim, rep = two_steps
+    fig = footprints_figure(rep)
+    ax = fig.axes[0]
+    # The foot boxes from MuJoCo's contact geoms (half sizes, offsets in the sole frame).
+    m = sim.model
+    corners = []
+    for side, pos in [("left", rep.log["feet"][0, 0:2]), ("right", rep.log["feet"][0, 3:5])] + [
+        ("right" if r["stance"] == "left" else "left", np.asarray(r["landing"])) for r in rep.steps
+    ]:
+        g = m.geom(f"{side}_foot")
+        c = pos + g.pos[:2]
+        corners.append(np.array([c - g.size[:2], c + g.size[:2]]))
+    drawn = [p for p in ax.patches if isinstance(p, Polygon) and not p.get_fill()]
+    assert len(drawn) == len(corners) == 2 + len(rep.steps)
+    for p, (lo, hi) in zip(drawn, corners, strict=True):
+        xy = p.get_xy()[:4]
+        np.testing.assert_allclose(xy.min(axis=0), lo, atol=1e-9)
+        np.testing.assert_allclose(xy.max(axis=0), hi, atol=1e-9)
+    # Tight: the view is the boxes' and paths' extent plus 2 cm.
+    pts = np.concatenate([c for c in corners] + [rep.log[k][:, :2] for k in ("zmp_ref", "zmp", "com")])
+    lo, hi = np.nanmin(pts, axis=0) - 0.02, np.nanmax(pts, axis=0) + 0.02
+    fig.canvas.draw()
+    np.testing.assert_allclose(ax.get_xlim(), (lo[0], hi[0]), atol=1e-9)
+    np.testing.assert_allclose(ax.get_ylim(), (lo[1], hi[1]), atol=1e-9)
+    # Equal aspect, and the axes fill most of the figure's width (not mostly white space).
+    box = ax.get_window_extent()
+    sx, sy = box.width / (hi[0] - lo[0]), box.height / (hi[1] - lo[1])
+    assert sx == pytest.approx(sy, rel=0.02)
+    assert box.width > 0.8 * fig.bbox.width
+    # The legend is outside the axes: it covers no footprint.
+    legend = fig.legends[0].get_window_extent()
+    assert legend.y1 <= box.y0 and len(fig.legends[0].get_texts()) == 6
+    plt.close(fig)
+
+
+def test_footprints_read_the_foot_size_from_the_report(two_steps) -> None:  # type: ignore[no-untyped-def]
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    from sim.plots import footprints_figure
+
+    _, rep = two_steps
+    big = replace(rep, foot_half_size=(0.2, 0.1))
+    fig = footprints_figure(big)
+    for p in fig.axes[0].patches:
+        if isinstance(p, Polygon) and not p.get_fill():
+            np.testing.assert_allclose(np.ptp(p.get_xy()[:4], axis=0), (0.4, 0.2), atol=1e-9)
+    plt.close(fig)
+    with pytest.raises(ValueError, match="foot_half_size"):
+        footprints_figure(replace(rep, foot_half_size=None))
+
+
+def test_replanning_title_says_what_is_shown(two_steps) -> None:  # type: ignore[no-untyped-def]
+    from sim.plots import replanning_title
+
+    _, rep = two_steps
+    assert len(rep.steps) == 3  # two steps and the stop step
+    assert "first 3 step starts" in replanning_title(rep)
+    assert "restarts at the measured CoM" in replanning_title(rep)
+    once = replace(rep, params=replace(rep.params, replan=False))
+    assert "no replanning" in replanning_title(once) and "restarts at" not in replanning_title(once)
+
+
+def test_write_plots_atomic(two_steps, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    from PIL import Image
+
+    from sim.plots import FIGURES, write_plots
+
+    _, rep = two_steps
+    paths = write_plots(rep, tmp_path / "plots")
+    assert sorted(p.name for p in paths) == sorted(FIGURES)
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == sorted(FIGURES)  # no temps
+    with Image.open(tmp_path / "plots" / "footprints.png") as im:
+        rgb = np.asarray(im.convert("RGB")).astype(float)
+    assert (rgb.sum(axis=2) < 700).mean() > 0.02  # drawn, not blank
