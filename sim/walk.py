@@ -581,8 +581,9 @@ class WalkSimulation:
 def run_walk(
     params: WalkParameters | None = None, viewer: bool = False, video: str | None = None
 ) -> WalkReport:
-    """Build a :class:`WalkSimulation` and run it to the end."""
-    return WalkSimulation(params).run(viewer=viewer, video=video)
+    """Build a :class:`WalkSimulation` and run it to the end (:func:`run_recorded`: a viewer or a
+    video does not change the report)."""
+    return run_recorded(WalkSimulation(params), viewer, video)
 
 
 # ---------------------------------------------------------------------------------------- CLI
@@ -605,8 +606,8 @@ def number_arg(
 
 #: The largest ``--steps`` (the API's bound, :class:`wbc_qp.walking.WalkingParameters`). Memory is
 #: bounded whatever the count (the logs are decimated, :mod:`sim.recorder`; one step record is about
-#: 1 kB), so the bound is one of time: 100000 steps of T = 1 s are 28 h simulated, about 11 h of
-#: wall time at the QP's real-time factor of about 2.5 on one core.
+#: 1.5 kB; peak RSS 257 MB for 1000 steps), so the bound is one of time: 100000 steps of T = 1 s
+#: are 28 h simulated, 14 h of wall time at a real-time factor of 2.
 MAX_STEPS = 100000
 #: The largest ``--seed`` (numpy's generators take any non-negative integer; 2**32 - 1 keeps the
 #: JSON portable).
@@ -735,9 +736,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--qp-solver", default=d.qp_solver, metavar="NAME", help="qpsolvers name (osqp)")
     p.add_argument(
         "--steps", type=number_arg(int, "--steps", 0, MAX_STEPS), default=d.steps,
-        help=f"walking steps, 0..{MAX_STEPS} (10); memory is bounded (decimated logs, about 1 kB "
-        "per step record), time is not: 100000 steps of 1 s are 28 h simulated, about 11 h of "
-        "wall time with the QP",
+        help=f"walking steps, 0..{MAX_STEPS} (10); memory is bounded (decimated logs, about 1.5 kB "
+        "per step record), time is not: 100000 steps of 1 s are 28 h simulated, 14 h of wall "
+        "time at a real-time factor of 2",
     )  # fmt: skip
     p.add_argument(
         "--period", type=number_arg(float, "--period", 0.2, 5.0, "s"), default=d.period,
@@ -861,10 +862,19 @@ def run_recorded(
     ep = sim.episode
     start = time.perf_counter()
     if viewer:
+        ended: list[WalkReport] = []
+
+        def step() -> None:  # the report at the run's end; the viewer shows 1 s more
+            if not sim.step() and not ended:
+                ep.wall_time += time.perf_counter() - start
+                ended.append(sim.report())
+
         total = sim._expected_ticks() / sim.params.control_rate + 1.0
-        run_viewer(sim.model, sim.data, sim.step, total)
-        ep.wall_time += time.perf_counter() - start
-        return sim.report()
+        run_viewer(sim.model, sim.data, step, total)
+        if not ended:  # the window was closed before the end
+            ep.wall_time += time.perf_counter() - start
+            ended.append(sim.report())
+        return ended[0]
     assert video is not None
     with video_frames(sim.model, sim.data, video, fps=fps, size=size) as capture:
         while sim.step():

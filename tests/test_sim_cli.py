@@ -53,6 +53,24 @@ def test_recording_does_not_change_the_report(recorded: tuple[dict, dict, Path])
     assert plain["sim_time"] == pytest.approx(end, abs=2e-3) and plain["stopped"]
 
 
+def test_viewer_does_not_change_the_report(recorded, monkeypatch: pytest.MonkeyPatch) -> None:  # type: ignore[no-untyped-def]
+    """The viewer steps 1 s past the run's end; the report is the one at the end."""
+    from sim import render
+
+    def headless(model, data, step, seconds, realtime=True, fps=60.0) -> None:  # type: ignore[no-untyped-def]
+        t0 = data.time
+        while data.time - t0 < seconds:  # what run_viewer does, without the window
+            step()
+
+    monkeypatch.setattr(render, "run_viewer", headless)
+    plain, _, _ = recorded
+    sim = WalkSimulation(WalkParameters(steps=1, controller="pinv", **FAST))
+    shown = run_recorded(sim, viewer=True, video=None).summary()
+    assert sim.data.time > plain["sim_time"] + 0.9  # the physics ran on after the end
+    for key in plain.keys() - CLOCK:
+        assert shown[key] == plain[key], key
+
+
 def test_gif_frames_play_at_the_recorded_fps(recorded: tuple[dict, dict, Path]) -> None:
     from PIL import Image
 
