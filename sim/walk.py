@@ -606,9 +606,36 @@ def number_arg(
 
 #: The largest ``--steps`` (the API's bound, :class:`wbc_qp.walking.WalkingParameters`). Memory is
 #: bounded whatever the count (the logs are decimated, :mod:`sim.recorder`; one step record is about
-#: 1.5 kB; peak RSS 257 MB for 1000 steps), so the bound is one of time: 100000 steps of T = 1 s
-#: are 28 h simulated, 14 h of wall time at a real-time factor of 2.
+#: 1.5 kB; peak RSS 257 MB for 1000 steps); a straight walk is bounded further by the planner's
+#: position range (:func:`walk_reach`: 3994 steps at the default 0.25 m foot advance).
 MAX_STEPS = 100000
+#: Margin [m] kept inside the planner's position range (:data:`lipm_opt.errors.MAX_POSITION`).
+REACH_MARGIN = 1.0
+
+
+def walk_reach(params: WalkingParameters) -> float:
+    """How far from the start [m] a walk's planned positions can get: (steps + 2) foot advances
+    d_ss + Δx for a straight walk (the stop step and the first preview), at most the diameter
+    2 R of the circle a turning walk runs on, R = advance / (2 sin(ψ_t / 2)). The planner
+    (:func:`lipm_opt.plan_step`) takes positions within ±``MAX_POSITION`` (1000 m) only."""
+    advance = abs(params.single_support_length + params.step_length)
+    straight = (params.steps + 2) * advance
+    psi = abs(params.turn_per_step)
+    if psi == 0.0:
+        return straight
+    return min(straight, 2.0 * advance / (2.0 * math.sin(psi / 2.0)))
+
+
+def max_straight_steps(params: WalkingParameters) -> int:
+    """The largest step count whose straight walk stays in the planner's range (:func:`walk_reach`)."""
+    from lipm_opt.errors import MAX_POSITION
+
+    advance = abs(params.single_support_length + params.step_length)
+    if advance == 0.0:
+        return MAX_STEPS
+    return max(0, min(MAX_STEPS, math.floor((MAX_POSITION - REACH_MARGIN) / advance) - 2))
+
+
 #: The largest ``--seed`` (numpy's generators take any non-negative integer; 2**32 - 1 keeps the
 #: JSON portable).
 MAX_SEED = 2**32 - 1
@@ -714,14 +741,26 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         kw["turn_per_step"] = math.radians(args.turn)
     try:
         if args.robot == "legs":
-            return WalkParameters(**kw)
-        # Flags left at the bundled defaults take the robot's defaults (walk_parameters).
-        d = WalkParameters()
-        given = {k: v for k, v in kw.items() if k == "robot" or v != getattr(d, k)}
-        given.pop("robot")
-        return walk_parameters(args.robot, **given)
+            params = WalkParameters(**kw)
+        else:
+            # Flags left at the bundled defaults take the robot's defaults (walk_parameters).
+            d = WalkParameters()
+            given = {k: v for k, v in kw.items() if k == "robot" or v != getattr(d, k)}
+            given.pop("robot")
+            params = walk_parameters(args.robot, **given)
     except WalkParameterError as exc:
         raise CliInputError(flag_message(exc)) from exc
+    from lipm_opt.errors import MAX_POSITION
+
+    reach = walk_reach(params)
+    if reach > MAX_POSITION - REACH_MARGIN:
+        advance = params.single_support_length + params.step_length
+        raise CliInputError(
+            f"--steps {params.steps} at a foot advance d_ss + Δx = {advance:g} m would walk "
+            f"{reach:.0f} m, beyond the planner's ±{MAX_POSITION:g} m range: at most "
+            f"{max_straight_steps(params)} steps at this gait (straight)"
+        )
+    return params
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -736,9 +775,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--qp-solver", default=d.qp_solver, metavar="NAME", help="qpsolvers name (osqp)")
     p.add_argument(
         "--steps", type=number_arg(int, "--steps", 0, MAX_STEPS), default=d.steps,
-        help=f"walking steps, 0..{MAX_STEPS} (10); memory is bounded (decimated logs, about 1.5 kB "
-        "per step record), time is not: 100000 steps of 1 s are 28 h simulated, 14 h of wall "
-        "time at a real-time factor of 2",
+        help=f"walking steps, 0..{MAX_STEPS} (10), and a straight walk within the planner's "
+        "±1000 m: at most floor(999 m / (d_ss + Δx)) - 2 steps (3994 at the default 0.25 m; a "
+        "turning walk circles); memory is bounded (decimated logs, about 1.5 kB per step "
+        "record), time is not: 3994 steps of 1 s take about 33 min at a real-time factor of 2",
     )  # fmt: skip
     p.add_argument(
         "--period", type=number_arg(float, "--period", 0.2, 5.0, "s"), default=d.period,

@@ -212,6 +212,30 @@ def test_walk_help_states_the_steps_bound(capsys: pytest.CaptureFixture[str]) ->
     assert sim_main(["walk", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())
     assert "walking steps, 0..100000" in text and "memory is bounded" in text
+    assert "(3994 at the default 0.25 m" in text
+
+
+def test_straight_walk_stays_in_the_planner_range(capsys: pytest.CaptureFixture[str]) -> None:
+    """A 10000-step walk reached x = 1000 m after 4000 steps and died in plan_step with a
+    traceback (its com_pos range); the CLI now refuses it before the run."""
+    from lipm_opt import plan_step
+    from lipm_opt.errors import MAX_POSITION
+    from sim.walk import max_straight_steps, walk_reach
+
+    p = WalkParameters()
+    n = max_straight_steps(p)
+    advance = p.single_support_length + p.step_length
+    assert n == 3994 and (n + 2) * advance <= MAX_POSITION - 1.0 < (n + 3) * advance
+    assert walk_reach(replace(p, steps=n)) == pytest.approx((n + 2) * advance)
+    # The planner's range that the bound protects (independent: plan_step itself).
+    with pytest.raises(ValueError, match="com_pos"):
+        plan_step(p.gait(0.59), [1000.1, 0.0], [0.3, 0.0], [1000.0, 0.1], "left", [1000, -0.1, 0], 0.0)
+    for steps in ("3995", "10000", "100000"):
+        assert sim_main(["walk", "--steps", steps]) == 2
+        assert "at most 3994 steps at this gait" in _one_line_error(capsys)
+    # A turning walk circles: 100000 steps at 10°/step stay within 3 m of the start.
+    turning = replace(p, steps=100000, turn_per_step=math.radians(10.0))
+    assert walk_reach(turning) == pytest.approx(advance / math.sin(math.radians(5.0)))
 
 
 def test_walk_json_strict_and_summary_explains_the_margin(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
