@@ -37,6 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from lipm_opt import GaitParameters, StepPlan, plan_step, plan_stop, quintic_swing
+from lipm_opt.errors import InvalidParameterError, PlanningError
 from lipm_opt.feedback import Replanner, SteppingLimits
 from lipm_opt.reference import LipmReference, hold_reference, start_reference
 from lipm_opt.replan import HeadingPlan, plan_in_heading
@@ -600,10 +601,13 @@ class WalkingController:
             zmp_raw = self._zmp_hold
         zmp_f = self.lowpass.update(zmp_raw)
 
-        if not self._advance_phase(t, com, vcom, (fz_l, fz_r)):
-            return self._finish()
-        if self.phase == Phase.SINGLE and t >= self._next_replan - 1e-9:
-            self._replan(t, com, vcom)
+        try:
+            if not self._advance_phase(t, com, vcom, (fz_l, fz_r)):
+                return self._finish()
+            if self.phase == Phase.SINGLE and t >= self._next_replan - 1e-9:
+                self._replan(t, com, vcom)
+        except (InvalidParameterError, PlanningError) as exc:  # e.g. the planner's range
+            raise ControllerError(f"planner: {exc}") from exc
 
         # --- references
         ref = self.reference
