@@ -51,6 +51,8 @@ STAND = (SIM, ("stand", "--seconds", "0.01"))
 SIM_BENCH = (SIM, ("bench", "--quick", "--no-progress"))
 PUSH = (SIM, ("push", "--quick", "--no-progress"))
 ROBOTS = (SIM, ("robots",))
+SWEEP = (SIM, ("sweep", str(ROOT / "sim" / "sweep" / "specs" / "throughput.toml"), "--dry-run"))
+REPORT = (SIM, ("sweep",))
 SIM_INTS = ("1.5", "1e9", "10**9", "True", "-1")
 ROBOT_BAD = ("bogus", "", "nope.toml", "missing/bot.toml", "LEGS")
 JSON_BAD = ("x.txt", "noext", ".", "/", "/proc/x/w.json", "missing/w.json")
@@ -151,6 +153,14 @@ FLAGS = [
     Flag(*PUSH, "--json", 1, JSON_BAD, numeric=False),
     # python -m sim robots
     Flag(*ROBOTS, "--json", 1, JSON_BAD, numeric=False),
+    # python -m sim sweep (the spec validated, no walk run: --dry-run)
+    Flag(*SWEEP, "--workers", 1, (*SIM_INTS, "0", "65"), valid="1"),
+    Flag(*SWEEP, "--dask", 1, ("", "nonsense", "tcp://"), numeric=False),
+    Flag(*SWEEP, "--out", 1, ("/proc/x/a.jsonl", "missing/a.jsonl", "/etc/passwd"), numeric=False),
+    Flag(*SWEEP, "--plots", 1, ("/etc/passwd",), numeric=False),
+    Flag(*SWEEP, "--table", 1, ("/proc/x/t.md", "missing/t.csv"), numeric=False),
+    Flag(*SWEEP, "--by", 1, ("nosuchkey", "seed,nosuch"), numeric=False),
+    Flag(*REPORT, "--report", 1, ("/nonexistent/r.jsonl", "", "/etc/passwd"), numeric=False),
 ]
 
 

@@ -229,7 +229,8 @@ def test_straight_walk_stays_in_the_planner_range(capsys: pytest.CaptureFixture[
     assert walk_reach(replace(p, steps=n)) == pytest.approx((n + 2) * advance)
     # The planner's range that the bound protects (independent: plan_step itself).
     with pytest.raises(ValueError, match="com_pos"):
-        plan_step(p.gait(0.59), [1000.1, 0.0], [0.3, 0.0], [1000.0, 0.1], "left", [1000, -0.1, 0], 0.0)
+        gait = p.gait(0.59, step_width=0.15)
+        plan_step(gait, [1000.1, 0.0], [0.3, 0.0], [1000.0, 0.1], "left", [1000, -0.1, 0], 0.0)
     for steps in ("3995", "10000", "100000"):
         assert sim_main(["walk", "--steps", steps]) == 2
         assert "at most 3994 steps at this gait" in _one_line_error(capsys)

@@ -97,7 +97,7 @@ def _run(args: argparse.Namespace) -> int:
             path = Path(args.report)
             if not path.is_file():
                 raise _Bad(f"--report {args.report}: no such file")
-            results = ResultsFile(path)
+            results = ResultsFile(path, "--report")
             rows = results.read()
             if not rows:
                 raise _Bad(f"--report {args.report}: no rows")

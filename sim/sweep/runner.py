@@ -177,8 +177,10 @@ def execute(run: Run, spec: dict[str, str] | None = None, step_records: bool = F
 class ResultsFile:
     """A JSON Lines results file: tolerant reading, atomic appends, a final ordered rewrite."""
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+    def __init__(self, path: str | os.PathLike[str], flag: str = "--out") -> None:
         self.path = Path(path)
+        #: The command-line flag that named the file (for error messages).
+        self.flag = flag
         #: Torn last lines dropped when the file was read (a kill during a write).
         self.dropped = 0
 
@@ -201,7 +203,7 @@ class ResultsFile:
                 if n == len(lines) and not tail:
                     self.dropped += 1
                     continue
-                raise SweepError(f"--out {self.path}: line {n} is not a JSON row") from None
+                raise SweepError(f"{self.flag} {self.path}: line {n} is not a JSON row") from None
         if tail.strip():
             self.dropped += 1
         if self.dropped and repair:
@@ -209,7 +211,7 @@ class ResultsFile:
         for r in rows:
             if not isinstance(r, dict) or "key" not in r:
                 raise SweepError(
-                    f"--out {self.path}: a row without a run key (not a sweep results file)"
+                    f"{self.flag} {self.path}: a row without a run key (not a sweep results file)"
                 )
         return rows
 
