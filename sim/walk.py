@@ -632,6 +632,10 @@ FIELD_FLAGS: dict[str, str] = {
     "imu_orientation_noise": "--imu-noise",
     "imu_gyro_noise": "--gyro-noise",
     "imu_gyro_bias": "--gyro-bias",
+    "terrain": "--terrain",
+    "feedback_rate": "--feedback-rate",
+    "feedback_free_time": "--feedback-free-time",
+    "base_angular_velocity": "--base-angular-velocity",
 }
 
 
@@ -704,9 +708,15 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         "imu_orientation_noise": args.imu_noise,
         "imu_gyro_noise": args.gyro_noise,
         "imu_gyro_bias": tuple(args.gyro_bias),
+        "terrain": args.terrain,
+        "feedback_rate": args.feedback_rate,
+        "feedback_free_time": args.feedback_free_time,
+        "base_angular_velocity": args.base_angular_velocity,
     }
     if args.turn:
         kw["turn_per_step"] = math.radians(args.turn)
+    if kw["base_angular_velocity"] is None:  # the robot's choice, else the parameters' default
+        del kw["base_angular_velocity"]
     try:
         if args.robot == "legs":
             params = WalkParameters(**kw)
@@ -838,6 +848,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--gyro-bias", type=number_arg(float, "--gyro-bias", -0.1, 0.1, "rad/s"), nargs=3,
         default=(0.0, 0.0, 0.0), metavar=("BX", "BY", "BZ"),
         help="constant gyro bias [rad/s], each -0.1..0.1 (0 0 0)",
+    )  # fmt: skip
+    p.add_argument(
+        "--base-angular-velocity", choices=("gyro", "kinematic"), default=None,
+        help="estimated base's angular velocity: the gyro or the stance leg's kinematics "
+        "(default: the robot's, else gyro)",
+    )  # fmt: skip
+    p.add_argument(
+        "--terrain", default="", metavar="SPEC",
+        help="ground the controller does not know, e.g. plate:0.01@1.0 or ramp:3deg@1.0+1 "
+        "(sim.terrain; default flat)",
+    )  # fmt: skip
+    p.add_argument(
+        "--feedback-rate", type=number_arg(float, "--feedback-rate", 0.0, 1000.0, "Hz"),
+        default=0.0, metavar="HZ",
+        help="replan the current step during single support at this rate [Hz], 0..1000 "
+        "(0: once per step, the thesis; experimental)",
+    )  # fmt: skip
+    p.add_argument(
+        "--feedback-free-time", action="store_true",
+        help="with --feedback-rate: replan the remaining step time too",
     )  # fmt: skip
 
 
