@@ -473,27 +473,15 @@ def solve_home_ctrl(
     """
     import mujoco
 
+    from sim.robots.mujoco_model import solve_home_ctrl as solve
+
     q_home = np.asarray(home_qpos, dtype=float)
-    ctrl = q_home[7:].copy()
     model = mujoco.MjModel.from_xml_string(mjcf_text(list(q_home)))
-    data = mujoco.MjData(model)
-    steps = round(settle / model.opt.timestep)
-    history: list[float] = []
-    for _ in range(max_iterations):
-        mujoco.mj_resetData(model, data)
-        data.qpos[:] = q_home
-        data.ctrl[:] = ctrl
-        for _ in range(steps):
-            mujoco.mj_step(model, data)
-        error = q_home[7:] - data.qpos[7:]
-        history.append(float(np.max(np.abs(error))))
-        ctrl = ctrl + error
-        if history[-1] < tol:
-            return [float(v) for v in ctrl]
-    raise HomeCtrlNotConvergedError(
-        f"home ctrl fixed point: joint error per iteration {history} [rad] did not fall below "
-        f"tol={tol} within max_iterations={max_iterations} (settle={settle} s)"
-    )
+    try:
+        ctrl = solve(model, q_home, settle, tol, max_iterations)
+    except ValueError as exc:  # the builder's RobotDescriptionError
+        raise HomeCtrlNotConvergedError(str(exc)) from exc
+    return [float(v) for v in ctrl]
 
 
 def write_model(path: Path = MODEL_PATH) -> None:
