@@ -41,9 +41,8 @@ import math
 import os
 import platform
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass, field, replace
-from multiprocessing import get_context
 from typing import Any
 
 import mujoco
@@ -389,11 +388,6 @@ def _grid_job(cell: tuple[str, str, str], cfg: dict[str, Any]) -> dict[str, Any]
     return search_max_force(params, push, cfg["max_force"], cfg["resolution"]).summary()
 
 
-def _worker_init() -> None:
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
-
-
 def run_grid(
     cfg: dict[str, Any],
     workers: int = 2,
@@ -407,14 +401,14 @@ def run_grid(
     """
     from tqdm import tqdm
 
+    from sim.sweep.runner import process_pool
+
     cells = cells or grid_cells()
     start = time.perf_counter()
     results: list[dict[str, Any] | None] = [None] * len(cells)
     with (
         tqdm(total=len(cells), unit="search", disable=not progress, desc="push grid") as bar,
-        ProcessPoolExecutor(
-            max_workers=workers, mp_context=get_context("spawn"), initializer=_worker_init
-        ) as pool,
+        process_pool(workers) as pool,
     ):
         futures = {pool.submit(_grid_job, c, cfg): i for i, c in enumerate(cells)}
         for fut in as_completed(futures):

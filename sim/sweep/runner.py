@@ -233,13 +233,19 @@ class ResultsFile:
 
 
 # ------------------------------------------------------------------------------------ engines
+def process_pool(workers: int) -> ProcessPoolExecutor:
+    """The worker pool of the code base (sweeps, ``sim bench``, ``sim push --grid``): ``workers``
+    spawned processes, each with one BLAS/OpenMP thread (one core per walk)."""
+    return ProcessPoolExecutor(
+        max_workers=workers, mp_context=get_context("spawn"), initializer=_single_thread
+    )
+
+
 def _local_pool(
     pending: list[Run], spec: dict[str, str], workers: int, steps: bool
 ) -> Iterator[tuple[Run, Any]]:
-    """(run, row or exception) as they finish, on a spawn process pool."""
-    with ProcessPoolExecutor(
-        max_workers=workers, mp_context=get_context("spawn"), initializer=_single_thread
-    ) as pool:
+    """(run, row or exception) as they finish, on :func:`process_pool`."""
+    with process_pool(workers) as pool:
         futures = {pool.submit(execute, run, spec, steps): run for run in pending}
         try:
             for fut in futures_completed(futures):
