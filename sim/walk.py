@@ -106,6 +106,7 @@ from wbc_qp.walking import (
     polygon_margins,
     rectangle_margins,
 )
+from wbc_qp.walking.parameters import MAX_STEPS
 from wbc_qp.walking.stepping import stepping_limits
 
 __all__ = [
@@ -572,38 +573,6 @@ def number_arg(
     return checked(kind, name, low, high, unit, open_low=open_low, open_high=open_high)
 
 
-#: The largest ``--steps`` (the API's bound, :class:`wbc_qp.walking.WalkingParameters`). Memory is
-#: bounded whatever the count (the logs are decimated, :mod:`sim.recorder`; one step record is about
-#: 1.5 kB; peak RSS 257 MB for 1000 steps); a straight walk is bounded further by the planner's
-#: position range (:func:`walk_reach`: 3994 steps at the default 0.25 m foot advance).
-MAX_STEPS = 100000
-#: Margin [m] kept inside the planner's position range (:data:`lipm_opt.errors.MAX_POSITION`).
-REACH_MARGIN = 1.0
-
-
-def walk_reach(params: WalkingParameters) -> float:
-    """How far from the start [m] a walk's planned positions can get: (steps + 2) foot advances
-    d_ss + Δx for a straight walk (the stop step and the first preview), at most the diameter
-    2 R of the circle a turning walk runs on, R = advance / (2 sin(ψ_t / 2)). The planner
-    (:func:`lipm_opt.plan_step`) takes positions within ±``MAX_POSITION`` (1000 m) only."""
-    advance = abs(params.single_support_length + params.step_length)
-    straight = (params.steps + 2) * advance
-    psi = abs(params.turn_per_step)
-    if psi == 0.0:
-        return straight
-    return min(straight, 2.0 * advance / (2.0 * math.sin(psi / 2.0)))
-
-
-def max_straight_steps(params: WalkingParameters) -> int:
-    """The largest step count whose straight walk stays in the planner's range (:func:`walk_reach`)."""
-    from lipm_opt.errors import MAX_POSITION
-
-    advance = abs(params.single_support_length + params.step_length)
-    if advance == 0.0:
-        return MAX_STEPS
-    return max(0, min(MAX_STEPS, math.floor((MAX_POSITION - REACH_MARGIN) / advance) - 2))
-
-
 #: The largest ``--seed`` (numpy's generators take any non-negative integer; 2**32 - 1 keeps the
 #: JSON portable).
 MAX_SEED = 2**32 - 1
@@ -728,16 +697,6 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
             params = walk_parameters(args.robot, **given)
     except WalkParameterError as exc:
         raise CliInputError(flag_message(exc)) from exc
-    from lipm_opt.errors import MAX_POSITION
-
-    reach = walk_reach(params)
-    if reach > MAX_POSITION - REACH_MARGIN:
-        advance = params.single_support_length + params.step_length
-        raise CliInputError(
-            f"--steps {params.steps} at a foot advance d_ss + Δx = {advance:g} m would walk "
-            f"{reach:.0f} m, beyond the planner's ±{MAX_POSITION:g} m range: at most "
-            f"{max_straight_steps(params)} steps at this gait (straight)"
-        )
     return params
 
 

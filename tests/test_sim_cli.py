@@ -220,7 +220,7 @@ def test_straight_walk_stays_in_the_planner_range(capsys: pytest.CaptureFixture[
     traceback (its com_pos range); the CLI now refuses it before the run."""
     from lipm_opt import plan_step
     from lipm_opt.errors import MAX_POSITION
-    from sim.walk import max_straight_steps, walk_reach
+    from wbc_qp.walking.parameters import max_straight_steps, walk_reach
 
     p = WalkParameters()
     n = max_straight_steps(p)
@@ -233,7 +233,7 @@ def test_straight_walk_stays_in_the_planner_range(capsys: pytest.CaptureFixture[
         plan_step(gait, [1000.1, 0.0], [0.3, 0.0], [1000.0, 0.1], "left", [1000, -0.1, 0], 0.0)
     for steps in ("3995", "10000", "100000"):
         assert sim_main(["walk", "--steps", steps]) == 2
-        assert "at most 3994 steps at this gait" in _one_line_error(capsys)
+        assert "at most 3994 at this gait" in _one_line_error(capsys)
     # A turning walk circles: 100000 steps at 10°/step stay within 3 m of the start.
     turning = replace(p, steps=100000, turn_per_step=math.radians(10.0))
     assert walk_reach(turning) == pytest.approx(advance / math.sin(math.radians(5.0)))

@@ -190,3 +190,31 @@ def test_kinematic_plant_feet_land_where_planned(kinematic_walk) -> None:  # typ
 def test_kinematic_plant_com_follows_the_lipm_plan(kinematic_walk) -> None:  # type: ignore[no-untyped-def]
     _, _, fig = kinematic_walk
     assert fig["com_rms"] < 4e-3  # m (measured 1.8 mm: the P law's lag, no stabilizer)
+
+
+def test_controller_refuses_a_walk_beyond_the_planner_range() -> None:
+    """The API's step bound (issue 13): the parameters refuse a straight walk longer than the
+    planner's ±1000 m range, and the controller one that would leave it from where it starts."""
+    from lipm_opt import plan_step
+    from wbc_qp.walking import WalkingParameterError
+    from wbc_qp.walking.parameters import max_straight_steps
+
+    with pytest.raises(WalkingParameterError, match=r"steps 4000 .* at most 3994"):
+        WalkingParameters(steps=4000)
+    assert max_straight_steps(WalkingParameters(steps=3994)) == 3994
+    model = load_pinocchio()
+    mj = load_mujoco()
+    feet = {s: FootRectangle(-0.08, 0.13, -0.06, 0.08) for s in ("left", "right")}
+    kp = np.full(12, float(mj.actuator_gainprm[0, 0]))
+    robot = WalkingRobot(model, SOLES, feet, "base", kp, velocity_limit_vector(model), math.radians(20))
+    q_home = np.array(model.referenceConfigurations["home"])
+    q_home[0] = 995.0  # 995 m forward of the origin
+    plant = KinematicPlant(model, q_home, 1e-3)
+    with pytest.raises(WalkingParameterError, match="beyond the planner's ±1000 m range"):
+        WalkingController(robot, WalkingParameters(steps=20), plant.measure())  # 5.5 m more
+    ctrl = WalkingController(robot, WalkingParameters(steps=4), plant.measure())  # 1.5 m more
+    assert ctrl.steps_completed == 0
+    # What the bound protects (independent of the controller): the planner refuses x > 1000 m.
+    with pytest.raises(ValueError, match="com_pos"):
+        gait = WalkingParameters().gait(0.59, step_width=0.15)
+        plan_step(gait, [1000.1, 0.0], [0.3, 0.0], [1000.0, 0.1], "left", [1000, -0.1, 0], 0.0)

@@ -37,7 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from lipm_opt import GaitParameters, StepPlan, plan_step, plan_stop, quintic_swing
-from lipm_opt.errors import InvalidParameterError, PlanningError
+from lipm_opt.errors import MAX_POSITION, InvalidParameterError, PlanningError
 from lipm_opt.feedback import Replanner, SteppingLimits
 from lipm_opt.reference import LipmReference, hold_reference, start_reference
 from lipm_opt.replan import HeadingPlan, plan_in_heading
@@ -46,7 +46,13 @@ from ..controller import WbcTargets, WholeBodyController
 from ..exceptions import WbcInputError
 from ..stabilizer import Stabilizer, StabilizerGains, StanceAnkleCompensator, ZmpLowPass
 from ..zmp_constraint import ZmpConstraint
-from .parameters import SIDES, WalkingParameterError, WalkingParameters
+from .parameters import (
+    REACH_MARGIN,
+    SIDES,
+    WalkingParameterError,
+    WalkingParameters,
+    walk_reach,
+)
 from .phases import Phase
 from .sensing import feet_zmp_floats
 from .support import hull_margins, rectangle_margins
@@ -144,6 +150,13 @@ class WalkingController:
         com, _ = self._kinematics(q, v)
         self.lowpass.reset(com[:2])
         self.com_home = com.copy()
+        start = math.hypot(float(com[0]), float(com[1]))
+        if start + walk_reach(p) > MAX_POSITION - REACH_MARGIN:
+            raise WalkingParameterError(
+                f"steps {p.steps} from a CoM {start:.1f} m from the world origin would plan beyond "
+                f"the planner's ±{MAX_POSITION:g} m range (walk reach {walk_reach(p):.1f} m): "
+                "start nearer the origin or walk fewer steps"
+            )
         self.z_home = float(com[2])
         self.z_ref = self.z_home
         self.z_walk = self.z_home + p.com_height_offset

@@ -14,17 +14,35 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from lipm_opt import GaitParameters
+from lipm_opt.errors import MAX_POSITION
 
 from ..controller import WbcParameters
 from ..qp import available_solvers
 
-__all__ = ["MAX_TURN_PER_STEP", "SIDES", "WalkingParameterError", "WalkingParameters", "check_number"]
+__all__ = [
+    "MAX_STEPS",
+    "MAX_TURN_PER_STEP",
+    "REACH_MARGIN",
+    "SIDES",
+    "WalkingParameterError",
+    "WalkingParameters",
+    "check_number",
+    "max_straight_steps",
+    "walk_reach",
+]
 
 SIDES = ("left", "right")
 
 #: Largest |turn_per_step| [rad] (20°) accepted by the parameters; a robot may allow less
 #: (:attr:`wbc_qp.walking.WalkingRobot.max_turn_per_step`, from its hip-yaw range).
 MAX_TURN_PER_STEP = math.radians(20.0)
+
+#: The largest ``steps``. Memory is bounded whatever the count (the simulation's logs are
+#: decimated); a straight walk is bounded further by the planner's position range
+#: (:func:`max_straight_steps`: 3994 steps at the default 0.25 m foot advance).
+MAX_STEPS = 100000
+#: Margin [m] kept inside the planner's position range (:data:`lipm_opt.errors.MAX_POSITION`).
+REACH_MARGIN = 1.0
 
 
 #: The planner's defaults: the gait fields below take theirs from it (one owner of each value).
@@ -174,9 +192,11 @@ class WalkingParameters:
         if (
             not isinstance(self.steps, int)
             or isinstance(self.steps, bool)
-            or not 0 <= self.steps <= 100000
+            or not 0 <= self.steps <= MAX_STEPS
         ):
-            raise WalkingParameterError(f"steps must be an integer in [0, 100000], got {self.steps!r}")
+            raise WalkingParameterError(
+                f"steps must be an integer in [0, {MAX_STEPS}], got {self.steps!r}"
+            )
         if not isinstance(self.n_preview, int) or not 1 <= self.n_preview <= 50:
             raise WalkingParameterError(
                 f"n_preview must be an integer in [1, 50], got {self.n_preview!r}"
@@ -193,6 +213,14 @@ class WalkingParameters:
             raise WalkingParameterError(
                 "turn_per_step must be 0 when replan is False (the one-shot plan is straight), "
                 f"got {self.turn_per_step!r}"
+            )
+        reach = walk_reach(self)
+        if reach > MAX_POSITION - REACH_MARGIN:
+            advance = self.single_support_length + self.step_length
+            raise WalkingParameterError(
+                f"steps {self.steps} at a foot advance d_ss + Δx = {advance:g} m would walk "
+                f"{reach:.0f} m, beyond the planner's ±{MAX_POSITION:g} m range: at most "
+                f"{max_straight_steps(self)} at this gait (straight)"
             )
         check_number("control_rate", self.control_rate, 50.0, 1000.0, "Hz")
         check_number("gain_time", self.gain_time, 0.0, 0.05, "s", open_low=True)
@@ -309,3 +337,24 @@ class WalkingParameters:
     def swing_duration(self) -> float:
         """T (1 - r) [s]."""
         return self.period * (1.0 - self.double_support_ratio)
+
+
+def walk_reach(params: WalkingParameters) -> float:
+    """How far from the start [m] a walk's planned positions can get: (steps + 2) foot advances
+    d_ss + Δx for a straight walk (the stop step and the first preview), at most the diameter
+    2 R of the circle a turning walk runs on, R = advance / (2 sin(ψ_t / 2)). The planner
+    (:func:`lipm_opt.plan_step`) takes positions within ±``MAX_POSITION`` (1000 m) only."""
+    advance = abs(params.single_support_length + params.step_length)
+    straight = (params.steps + 2) * advance
+    psi = abs(params.turn_per_step)
+    if psi == 0.0:
+        return straight
+    return min(straight, 2.0 * advance / (2.0 * math.sin(psi / 2.0)))
+
+
+def max_straight_steps(params: WalkingParameters) -> int:
+    """The largest step count whose straight walk stays in the planner's range (:func:`walk_reach`)."""
+    advance = abs(params.single_support_length + params.step_length)
+    if advance == 0.0:
+        return MAX_STEPS
+    return max(0, min(MAX_STEPS, math.floor((MAX_POSITION - REACH_MARGIN) / advance) - 2))
