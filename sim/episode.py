@@ -16,9 +16,19 @@ from typing import Protocol
 from sim.monitor import Fall, FallCause, FallMonitor
 from sim.plant import MujocoPlant
 from sim.recorder import WalkRecorder
-from wbc_qp.walking import ControllerError, WalkingController
+from wbc_qp.walking import ControllerError, ControllerStatus, JointCommand, Measurement
 
-__all__ = ["Episode", "Hook"]
+__all__ = ["Controller", "Episode", "Hook"]
+
+
+class Controller(Protocol):
+    """What the loop drives: :class:`~wbc_qp.walking.WalkingController` (a walk) or
+    :class:`~wbc_qp.walking.HoldController` (a stand)."""
+
+    finished: bool
+    status: ControllerStatus
+
+    def update(self, meas: Measurement) -> JointCommand: ...
 
 
 class Hook(Protocol):
@@ -40,9 +50,9 @@ class Episode:
     def __init__(
         self,
         plant: MujocoPlant,
-        controller: WalkingController,
+        controller: Controller,
         monitor: FallMonitor,
-        recorder: WalkRecorder,
+        recorder: WalkRecorder | None,
         control_rate: float,
         hooks: list[Hook] | None = None,
     ) -> None:
@@ -85,7 +95,8 @@ class Episode:
         self.plant.apply(command)
         ns = time.perf_counter_ns() - t0
         fall = self.monitor.after_tick(ctrl.status)
-        self.recorder.tick(ctrl.status, ns)
+        if self.recorder is not None:
+            self.recorder.tick(ctrl.status, ns)
         if fall is not None:
             self._end(fall)
         self._tick_count += 1

@@ -1,14 +1,17 @@
 """``python -m sim stand``: the robot stands in ``home`` under its position servos.
 
-The servos (kp = 3000 N m/rad, table A.1; joint damping 10 N m s/rad) hold the ``home``
-keyframe's set-points, which include the static gravity offsets (see :mod:`sim.model_data`).
-While it stands, the run measures what a standing test needs:
+The servos (kp = 3000 N m/rad, table A.1; joint damping 10 N m s/rad, for the bundled legs) hold
+the ``home`` keyframe's set-points, which include the static gravity offsets (see
+:mod:`sim.model_data`). The stand runs on the walk's episode loop (:class:`sim.episode.Episode`):
+the plant, the :class:`~wbc_qp.walking.HoldController` (those set-points, every physics step) and
+the walk's fall monitor (base below ``fall_base_height``, a link other than the feet touching
+anything, the ZMP outside the support polygon), so a fall is a result with its time and cause.
+While it stands, a hook measures what a standing test needs:
 
 * CoM drift: the largest distance of the CoM from its ``home`` position [m];
 * foot slip: the largest horizontal displacement of each sole site [m];
 * contact: each foot's normal force and contact flag from its force-torque sensor, and the
-  combined ZMP (2.1) from the sensors, compared with the CoM's ground projection;
-* fall: the CoM below ``fall_height`` (default: 2/3 of its ``home`` height).
+  combined ZMP (2.1) from the sensors, compared with the CoM's ground projection.
 
 Any robot of :func:`sim.robots.get_robot` stands (``--robot NAME|FILE``): its MuJoCo plant is
 built from its description (:func:`sim.robots.build_mujoco`), whose ``home`` keyframe holds the
@@ -20,13 +23,16 @@ from __future__ import annotations
 import argparse
 import time
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import mujoco
 import numpy as np
 
-from sim.robot import SOLE_SITES, load_mujoco
-from sim.sensors import SIDES, FootForceTorque, FootReading, FootSensorParams
+from sim.monitor import Fall
+from sim.sensors import SIDES, FootReading, FootSensorParams
+
+if TYPE_CHECKING:
+    from sim.episode import Episode
 
 #: Longest stand [s] (one hour simulated: 3.6 million physics steps of 1 ms).
 MAX_SECONDS = 3600.0
@@ -45,9 +51,12 @@ class StandParams:
     seconds:
         Simulated duration [s], within (0, 3600], and at least one physics step of the model
         (checked by :class:`StandSimulation`, which knows the step).
-    fall_height:
-        CoM height below which the robot counts as fallen [m], > 0; None: 2/3 of the CoM height
-        at ``home`` (0.39 m for the bundled legs, 0.4 m before robots had descriptions).
+    fall_base_height:
+        Base height [m] below which the robot has fallen, > 0 (the walk's rule); None: 2/3 of
+        the base height at ``home``.
+    zmp_grace_time:
+        Time [s] the filtered F/T ZMP may stay outside the support polygon before it counts as
+        a fall, in [0, 10].
     sensors:
         Foot force-torque sensing parameters (contact threshold, noise).
     robot:
@@ -55,7 +64,8 @@ class StandParams:
     """
 
     seconds: float = 10.0
-    fall_height: float | None = None
+    fall_base_height: float | None = None
+    zmp_grace_time: float = 0.1
     sensors: FootSensorParams = field(default_factory=FootSensorParams)
     robot: str = "legs"
 
@@ -65,10 +75,14 @@ class StandParams:
             raise StandParameterError(
                 f"seconds must be within (0, {MAX_SECONDS:g}] s, got {self.seconds!r}"
             )
-        if self.fall_height is not None and not (
-            np.isfinite(self.fall_height) and self.fall_height > 0.0
+        h = self.fall_base_height
+        if h is not None and not (
+            isinstance(h, int | float) and not isinstance(h, bool) and np.isfinite(h) and h > 0.0
         ):
-            raise StandParameterError(f"fall_height must be > 0 m, got {self.fall_height}")
+            raise StandParameterError(f"fall_base_height must be a number > 0 m, got {h!r}")
+        g = self.zmp_grace_time
+        if not (isinstance(g, int | float) and not isinstance(g, bool) and 0.0 <= g <= 10.0):
+            raise StandParameterError(f"zmp_grace_time must be within [0, 10] s, got {g!r}")
         if not isinstance(self.robot, str) or not self.robot:
             raise StandParameterError(
                 f"robot must be a robot name or a description path, got {self.robot!r}"
@@ -78,9 +92,9 @@ class StandParams:
 class StandReport(NamedTuple):
     """Outcome of a standing run (SI units; per-foot arrays are (left, right))."""
 
-    seconds: float  #: simulated time [s]
-    fell: bool  #: the CoM went below ``fall_height``
-    fall_height: float  #: the fall threshold of the CoM height [m]
+    seconds: float  #: simulated time [s] (to the fall, when it fell)
+    fall: Fall | None  #: the fall (time, cause), or None
+    fall_base_height: float  #: the fall threshold of the base height [m]
     com_drift: float  #: max |CoM(t) - CoM(0)| [m]
     com_final_offset: np.ndarray  #: CoM(end) - CoM(0) [m], (3,)
     foot_slip: np.ndarray  #: max horizontal displacement of each sole site [m], (2,)
@@ -90,96 +104,142 @@ class StandReport(NamedTuple):
     wall_time: float  #: wall-clock time of the simulation loop [s]
 
     @property
+    def fell(self) -> bool:
+        """The stand ended in a fall."""
+        return self.fall is not None
+
+    @property
     def zmp_com_distance(self) -> float:
         """Horizontal distance between the final F/T ZMP and the CoM's ground projection [m]."""
         return float(np.linalg.norm(self.final.zmp[:2] - self.com[:2]))
 
 
+class _StandMetrics:
+    """Episode hook: CoM drift, sole slip and F/T contact after every physics step."""
+
+    def __init__(self, sim: StandSimulation) -> None:
+        plant = sim.plant
+        self.data = plant.data
+        self.sensors = plant.sensors
+        self.sites = np.asarray(plant.sole_site, dtype=int)
+        self.com0 = self.data.subtree_com[0].copy()
+        self.sole0 = self.data.site_xpos[self.sites, :2].copy()
+        self.steps = 0
+        self.com_drift = 0.0
+        self.slip = np.zeros(2)
+        self.contact_steps = np.zeros(2)
+        self.last = self.sensors.read(self.data)
+
+    def before_physics(self, episode: Episode) -> None:
+        pass
+
+    def after_physics(self, episode: Episode) -> None:
+        if episode.done:  # the measured run has ended (a viewer or video keeps stepping)
+            return
+        d = self.data
+        self.steps += 1
+        # mj_step leaves positions-dependent quantities of the state before the step; that lag
+        # of one step (1 ms) does not matter for the drift and slip measured here.
+        com = d.subtree_com[0]
+        self.com_drift = max(self.com_drift, float(np.linalg.norm(com - self.com0)))
+        slip = np.linalg.norm(d.site_xpos[self.sites, :2] - self.sole0, axis=1)
+        np.maximum(self.slip, slip, out=self.slip)
+        self.last = self.sensors.read(d)
+        self.contact_steps += self.last.in_contact
+
+
 class StandSimulation:
-    """A MuJoCo model and data reset to ``home``, stepped one physics step at a time.
+    """A robot standing in ``home``: the plant, a :class:`~wbc_qp.walking.HoldController` and
+    the walk's fall monitor on one :class:`~sim.episode.Episode` (module docstring).
+
+    Call :meth:`step` (one physics step) until it returns False, or :func:`run_stand`.
 
     Parameters
     ----------
     params:
         Run parameters.
     model:
-        A MuJoCo model of the robot; default: the bundled legs, or the plant built from the
-        description of ``params.robot``.
+        A MuJoCo model of the robot; default: the plant built from the description of
+        ``params.robot``.
 
     Raises :class:`StandParameterError` when ``params.seconds`` is shorter than one physics step.
     """
 
     def __init__(self, params: StandParams | None = None, model: mujoco.MjModel | None = None):
-        self.params = params or StandParams()
-        if model is None:
-            if self.params.robot == "legs":
-                model = load_mujoco()
-            else:
-                from sim.robots import build_mujoco, get_robot
+        from sim.episode import Episode
+        from sim.monitor import FallMonitor
+        from sim.plant import MujocoPlant
+        from sim.robots import build_mujoco, get_robot
+        from sim.walk import walking_robot
+        from wbc_qp.walking import HoldController
 
-                model = build_mujoco(get_robot(self.params.robot))
-        self.model = model
+        self.params = p = params or StandParams()
+        desc = get_robot(p.robot)
+        pm = desc.build_pinocchio()
+        if model is None:
+            model = build_mujoco(desc, pm)
         dt = float(model.opt.timestep)
-        if self.params.seconds < dt:
+        if p.seconds < dt:
             raise StandParameterError(
                 f"seconds must be within [{dt:g}, {MAX_SECONDS:g}] s (at least one physics step "
-                f"of {dt:g} s), got {self.params.seconds!r}"
+                f"of {dt:g} s), got {p.seconds!r}"
             )
-        self.data = mujoco.MjData(self.model)
-        key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, "home")
-        if key < 0:
-            raise StandParameterError("model: no keyframe named 'home'")
-        mujoco.mj_resetDataKeyframe(self.model, self.data, key)
-        mujoco.mj_forward(self.model, self.data)
-        self.sensors = FootForceTorque(self.model, self.params.sensors)
-        self._sites = np.array(
-            [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, s) for s in SOLE_SITES]
+        self.plant = plant = MujocoPlant(model, pm, desc.base_frame, p.sensors)
+        plant.reset()
+        robot = walking_robot(desc, pm, plant)
+        q_hold = plant.state_map.joints_from_ctrl(plant.data.ctrl)  # home set-points + offsets
+        rate = 1.0 / dt  # a tick every physics step: the status sees every step
+        self.controller = HoldController(
+            robot,
+            q_hold,
+            p.seconds,
+            plant.measure(noise=False),
+            contact_threshold=p.sensors.contact_threshold,
+            control_rate=rate,
         )
-        self.com0 = self.data.subtree_com[0].copy()
-        sole_z = float(self.data.site_xpos[self._sites, 2].mean())
-        #: CoM height below which the robot counts as fallen [m] (world z).
-        self.fall_height = (
-            self.params.fall_height
-            if self.params.fall_height is not None
-            else float(sole_z + 2.0 / 3.0 * (self.com0[2] - sole_z))
-        )
-        self.sole0 = self.data.site_xpos[self._sites, :2].copy()
-        self.steps = 0
-        self._com_drift = 0.0
-        self._slip = np.zeros(2)
-        self._contact_steps = np.zeros(2)
-        self._fell = False
-        self.last = self.sensors.read(self.data)
+        fall = p.fall_base_height
+        if fall is None:
+            fall = round(2.0 / 3.0 * plant.base_height(), 3)
+        #: Base height [m] below which the robot has fallen.
+        self.fall_base_height = float(fall)
+        self.monitor = FallMonitor(plant, self.fall_base_height, p.zmp_grace_time)
+        self._metrics = _StandMetrics(self)
+        hooks = [self._metrics]
+        self.episode: Episode = Episode(plant, self.controller, self.monitor, None, rate, hooks)
 
-    def step(self) -> None:
-        """One physics step (``mj_step``) and the bookkeeping of drift, slip and contact."""
-        mujoco.mj_step(self.model, self.data)
-        self.steps += 1
-        # mj_step leaves positions-dependent quantities of the state before the step; that lag
-        # of one step (1 ms) does not matter for the drift and slip measured here.
-        com = self.data.subtree_com[0]
-        self._com_drift = max(self._com_drift, float(np.linalg.norm(com - self.com0)))
-        slip = np.linalg.norm(self.data.site_xpos[self._sites, :2] - self.sole0, axis=1)
-        np.maximum(self._slip, slip, out=self._slip)
-        self.last = self.sensors.read(self.data)
-        self._contact_steps += self.last.in_contact
-        if com[2] < self.fall_height:
-            self._fell = True
+    @property
+    def model(self) -> mujoco.MjModel:
+        return self.plant.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.plant.data
+
+    @property
+    def steps(self) -> int:
+        """Physics steps of the measured run."""
+        return self._metrics.steps
+
+    def step(self) -> bool:
+        """One physics step (with the hold controller's tick); False once the stand has ended."""
+        return self.episode.step()
 
     def report(self, wall_time: float = 0.0) -> StandReport:
-        """The measurements so far."""
-        n = max(self.steps, 1)
+        """The measurements so far (to the fall, when it fell)."""
+        mt, ep = self._metrics, self.episode
+        n = max(mt.steps, 1)
+        com = self.data.subtree_com[0].copy()
         return StandReport(
-            seconds=float(self.data.time),
-            fell=self._fell,
-            fall_height=self.fall_height,
-            com_drift=self._com_drift,
-            com_final_offset=self.data.subtree_com[0] - self.com0,
-            foot_slip=self._slip.copy(),
-            contact_fraction=self._contact_steps / n,
-            final=self.last,
-            com=self.data.subtree_com[0].copy(),
-            wall_time=wall_time,
+            seconds=float(ep.end_time if ep.end_time is not None else self.data.time),
+            fall=ep.fall,
+            fall_base_height=self.fall_base_height,
+            com_drift=mt.com_drift,
+            com_final_offset=com - mt.com0,
+            foot_slip=mt.slip.copy(),
+            contact_fraction=mt.contact_steps / n,
+            final=mt.last,
+            com=com,
+            wall_time=wall_time or ep.wall_time,
         )
 
 
@@ -199,7 +259,6 @@ def run_stand(
 
 
 def _run(sim: StandSimulation, viewer: bool, video: str | None) -> StandReport:
-    n_steps = max(1, round(sim.params.seconds / sim.model.opt.timestep))
     start = time.perf_counter()
     if viewer:
         from sim.render import run_viewer
@@ -209,12 +268,10 @@ def _run(sim: StandSimulation, viewer: bool, video: str | None) -> StandReport:
         from sim.render import video_frames
 
         with video_frames(sim.model, sim.data, video) as capture:
-            for _ in range(n_steps):
-                sim.step()
+            while sim.step():
                 capture()
     else:
-        for _ in range(n_steps):
-            sim.step()
+        sim.episode.run()
     return sim.report(time.perf_counter() - start)
 
 
@@ -224,7 +281,8 @@ def format_report(report: StandReport, params: StandParams) -> str:
     mm = 1e3
     rows = [
         f"stand: {params.robot}, {r.seconds:.3f} s in 'home' under position servos",
-        "  fell                  " + (f"YES (CoM below {r.fall_height:.3g} m)" if r.fell else "no"),
+        "  fell                  "
+        + (f"YES at {r.fall.time:.3f} s ({r.fall})" if r.fall is not None else "no"),
         f"  CoM drift (max)       {r.com_drift * mm:.3f} mm; final offset "
         f"[{', '.join(f'{v * mm:+.3f}' for v in r.com_final_offset)}] mm",
         "  foot slip (max)       "

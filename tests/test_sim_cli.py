@@ -12,6 +12,7 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -140,7 +141,12 @@ def test_stand_talos_through_its_description(capsys: pytest.CaptureFixture[str])
     assert not rep.fell and rep.seconds == pytest.approx(0.3)
     # CoM height of the description's home (Pinocchio) against MuJoCo's, and 2/3 of it to fall.
     assert rep.com[2] == pytest.approx(desc.com_height, abs=3e-3)
-    assert rep.fall_height == pytest.approx(2.0 / 3.0 * desc.com_height, abs=2e-3)
+    # The walk's fall rule: 2/3 of the base body's height at home (MuJoCo's keyframe pose).
+    base = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, desc.base_frame)
+    d = mujoco.MjData(sim.model)
+    mujoco.mj_resetDataKeyframe(sim.model, d, 0)
+    mujoco.mj_forward(sim.model, d)
+    assert rep.fall_base_height == pytest.approx(2.0 / 3.0 * d.xpos[base, 2], abs=1e-3)
     assert rep.foot_slip.max() < 1e-3 and rep.contact_fraction.min() == 1.0
     # Standing still, the force-torque ZMP is under the CoM and the feet carry the weight.
     assert rep.zmp_com_distance < 2e-3

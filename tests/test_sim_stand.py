@@ -42,7 +42,10 @@ def test_stands_ten_seconds(ten_seconds: tuple[StandSimulation, dict[str, float]
     # The running maxima agree with the independent samples (the report sees every step).
     assert report.com_drift >= worst["drift"] - 1e-5
     assert report.foot_slip.max() >= worst["slip"] - 1e-5
-    np.testing.assert_array_equal(report.contact_fraction, [1.0, 1.0])
+    # In contact at every step but the first: the home keyframe puts the soles exactly at z = 0
+    # (zero penetration), so MuJoCo's first step may find no contact (distance +1e-17 m).
+    assert report.contact_fraction.min() >= 1.0 - 1.0 / sim.steps
+    assert sim.steps == 10_000
     assert report.com[2] == pytest.approx(0.59, abs=5e-3)
     assert report.zmp_com_distance < 2e-3
 
@@ -64,8 +67,10 @@ def test_cli_rejects_bad_seconds(capsys: pytest.CaptureFixture[str]) -> None:
         assert len(captured.err.strip().splitlines()) == 1
     with pytest.raises(StandParameterError, match="seconds must be within"):
         StandParams(seconds=0.0)
-    with pytest.raises(StandParameterError, match="fall_height"):
-        StandParams(fall_height=-1.0)
+    with pytest.raises(StandParameterError, match="fall_base_height"):
+        StandParams(fall_base_height=-1.0)
+    with pytest.raises(StandParameterError, match="zmp_grace_time"):
+        StandParams(zmp_grace_time=float("nan"))
 
 
 def test_every_subcommand_module_registers() -> None:
@@ -125,3 +130,50 @@ def test_gif_video_offscreen(tmp_path: Path) -> None:
     assert pixels.std() > 10.0  # a scene, not a blank frame
     with pytest.raises(render.RenderParameterError, match="fps"):
         render.VideoRecorder(sim.model, out, fps=0.0)
+
+
+def test_hold_controller_status_against_mujoco_and_scipy(
+    ten_seconds: tuple[StandSimulation, dict[str, float]],
+) -> None:
+    """The stand's controller status: its CoM against MuJoCo's, its F/T ZMP under the CoM, and
+    its support margin against scipy's convex hull of the MuJoCo foot-box corners."""
+    from scipy.spatial import ConvexHull
+
+    sim, _ = ten_seconds
+    st = sim.controller.status
+    mujoco.mj_forward(sim.model, sim.data)
+    np.testing.assert_allclose(st.com, sim.data.subtree_com[0], atol=2e-5)  # one step apart
+    assert np.linalg.norm(st.zmp_raw - st.com[:2]) < 2e-3 and st.contact.all()
+    corners = []
+    for name in ("left_foot", "right_foot"):
+        g = sim.model.geom(name).id
+        half = sim.model.geom_size[g]
+        rot = sim.data.geom_xmat[g].reshape(3, 3)
+        for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
+            corners.append((sim.data.geom_xpos[g] + rot @ (half * (sx, sy, -1.0)))[:2])
+    hull = ConvexHull(np.array(corners))
+    inside = -np.max(hull.equations[:, :2] @ st.zmp_raw + hull.equations[:, 2])
+    # The description's foot rectangles are the MuJoCo foot boxes (same sole frames).
+    assert st.margin == pytest.approx(inside, abs=1e-4) and st.margin > 0.05
+
+
+def test_a_stand_that_collapses_is_a_fall_with_its_time() -> None:
+    """Servos at 2 % stiffness cannot hold home: the stand ends as a base-height fall at the time
+    the base crosses the threshold in an independent MuJoCo loop with the same set-points."""
+    from sim.monitor import FallCause
+    from sim.robots import build_mujoco, get_robot
+
+    model = build_mujoco(get_robot("legs"))
+    model.actuator_gainprm[:, 0] *= 0.02
+    model.actuator_biasprm[:, 1] *= 0.02
+    report = run_stand(StandParams(seconds=5.0), model=model)
+    assert report.fall is not None and report.fall.cause == FallCause.BASE_HEIGHT
+    d = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, d, 0)
+    mujoco.mj_forward(model, d)
+    base = model.body("base").id
+    while d.xpos[base, 2] >= report.fall_base_height and d.time < 5.0:
+        mujoco.mj_step(model, d)
+    assert d.time < 5.0 and report.fall.time == pytest.approx(d.time, abs=2e-3)
+    assert report.seconds == pytest.approx(report.fall.time)
+    assert cli.main(["stand", "--seconds", "0.05"]) == 0  # (the CLI still stands)

@@ -8,6 +8,7 @@ gait's states.
 """
 
 from .controller import ControllerError, WalkingController
+from .hold import HoldController
 from .parameters import MAX_TURN_PER_STEP, SIDES, WalkingParameterError, WalkingParameters, check_number
 from .phases import PHASE_NAMES, Phase
 from .sensing import FootZmp, feet_zmp
@@ -21,6 +22,7 @@ __all__ = [
     "ControllerError",
     "ControllerStatus",
     "FootZmp",
+    "HoldController",
     "JointCommand",
     "Measurement",
     "Phase",

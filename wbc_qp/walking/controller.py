@@ -55,7 +55,7 @@ from .parameters import (
 )
 from .phases import Phase
 from .sensing import feet_zmp_floats
-from .support import hull_margins, rectangle_margins
+from .support import support_margins
 from .types import ControllerStatus, JointCommand, Measurement, WalkingRobot
 
 __all__ = ["ControllerError", "WalkingController"]
@@ -689,16 +689,11 @@ class WalkingController:
         self._command = JointCommand(q_ref, self._scale_out)
 
         # --- support margins of the raw and filtered ZMP
-        if c_left and c_right:
-            margin, margin_f = hull_margins(
-                self._corners_xy(0) + self._corners_xy(1), [zmp_raw.tolist(), zmp_f.tolist()]
-            )
-        elif c_left or c_right:
-            margin, margin_f = rectangle_margins(
-                self._corners_xy(0 if c_left else 1), [zmp_raw.tolist(), zmp_f.tolist()]
-            )
-        else:
-            margin = margin_f = -math.inf
+        margin, margin_f = support_margins(
+            (self._corners_xy(0), self._corners_xy(1)),
+            (c_left, c_right),
+            [zmp_raw.tolist(), zmp_f.tolist()],
+        )
 
         st = self.status
         st.t, st.phase, st.stance, st.support = t, int(self.phase), self.stance, support

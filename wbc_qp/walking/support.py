@@ -144,3 +144,20 @@ def rectangle_margins(corners: np.ndarray | list, queries: np.ndarray | list) ->
 def polygon_margin(points: np.ndarray, p: np.ndarray) -> float:
     """:func:`polygon_margins` of one point ``p`` (2,) [m]."""
     return float(polygon_margins(points, np.asarray(p, dtype=float).reshape(1, 2))[0])
+
+
+def support_margins(
+    corners: tuple[list[tuple[float, float]], list[tuple[float, float]]],
+    contact: tuple[bool, bool],
+    queries: list[list[float]] | list[tuple[float, float]],
+) -> list[float]:
+    """Signed distances [m] of ``queries`` (points xy) to the support polygon of the feet in
+    contact: the convex hull of both feet's corners (world xy, 4 x 2 each, in the order of
+    :func:`rectangle_margins`) in double support, one foot's rectangle in single support, and
+    -inf for every query with no foot in contact (the ZMP is undefined)."""
+    left, right = contact
+    if left and right:
+        return hull_margins(list(corners[0]) + list(corners[1]), list(queries))
+    if left or right:
+        return rectangle_margins(corners[0] if left else corners[1], queries)
+    return [-math.inf] * len(queries)
