@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -141,6 +142,21 @@ def check_directory(path: str, flag: str) -> Path:
 def write_json(path: str | Path, payload: Any) -> Path:
     """Write ``payload`` as strict JSON (NaN/inf refused) atomically; returns the path."""
     return atomic_write_text(path, json.dumps(payload, indent=1, allow_nan=False) + "\n")
+
+
+#: A Dask scheduler address (``tcp://HOST:PORT``, or HOST:PORT).
+_DASK_ADDRESS = re.compile(r"^((tcp|tls|ucx|inproc)://)?[A-Za-z0-9_.\-\[\]:]+:\d{1,5}$")
+
+
+def check_dask(text: str | None, flag: str = "--dask") -> str | None:
+    """A ``--dask`` value: None (the local pool), ``"local"`` or a scheduler address."""
+    if text is None or text == "local":
+        return text
+    if not _DASK_ADDRESS.match(text):
+        raise CliInputError(
+            f"{flag} must be 'local' or a scheduler address such as tcp://HOST:PORT, got {text!r}"
+        )
+    return text
 
 
 def resolve_robot(name: str, flag: str = "--robot") -> Any:

@@ -19,7 +19,10 @@ Three modes:
   225-275 N and 325-400 N, where the bisection (200, 400, 300, 350, 325) reports 300 / 325. The
   result is a bracket (a survived force whose next grid force fell), not a proven threshold;
 * the grid (:func:`run_grid`, ``--grid``): the search for {pinv, qp} × {thesis, measured velocity
-  policy} × {+x, +y}, one cell per worker process (tqdm progress bar).
+  policy} × {+x, +y} on the sweep runner (:func:`sim.sweep.runner.run_sweep`: the local pool, or
+  Dask with ``--dask``), the cells' bisections advancing together in rounds; ``--out
+  RESULTS.jsonl`` keeps every walk and resumes. The honest push map (every force on a grid, no
+  bisection) is the sweep spec ``sim/sweep/specs/push_map.toml``.
 
 The measured velocity policy runs with the reach bounds of the ``measured_policy`` scenario of
 :mod:`sim.scenarios` (its step length has a large gain on the measured x_u). A prototype with the
@@ -40,8 +43,8 @@ import argparse
 import math
 import os
 import platform
+import sys
 import time
-from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
@@ -330,6 +333,53 @@ def _trial(res: PushResult) -> dict[str, Any]:
     }
 
 
+class _Bisection:
+    """The search's state: which force to try next and the bracket, fed one outcome at a time.
+
+    Runs 0 N first (the unpushed walk must survive), then ``max_force``, then halves the index
+    interval [lo, hi] of the grid of multiples of ``resolution`` (top clipped to ``max_force``).
+    """
+
+    def __init__(self, out: SearchResult) -> None:
+        self.out = out
+        self.n = math.ceil(out.max_force / out.resolution)
+        self.lo, self.hi = 0, self.n
+        self.mid = 0
+        self.stage = "zero"
+        self.next_force: float | None = 0.0
+
+    def _force(self, index: int) -> float:
+        return min(index * self.out.resolution, self.out.max_force)
+
+    def record(self, trial: dict[str, Any]) -> None:
+        """Take the outcome of the walk at :attr:`next_force`; set the next force (None: done)."""
+        out = self.out
+        out.trials.append(trial)
+        ok = bool(trial["survived"])
+        if self.stage == "zero":
+            if not ok:
+                out.min_fallen, self.next_force = 0.0, None
+                return
+            self.stage, self.next_force = "top", self._force(self.hi)
+            return
+        if self.stage == "top":
+            if ok:
+                out.max_survived, self.next_force = float(out.max_force), None
+                return
+            self.stage = "bisect"
+        elif ok:
+            self.lo = self.mid
+        else:
+            self.hi = self.mid
+        if self.hi - self.lo > 1:
+            self.mid = (self.lo + self.hi) // 2
+            self.next_force = self.mid * out.resolution
+            return
+        out.max_survived = self.lo * out.resolution
+        out.min_fallen = self._force(self.hi)
+        self.next_force = None
+
+
 def search_max_force(
     params: WalkParameters,
     push: Push,
@@ -350,27 +400,9 @@ def search_max_force(
     out = SearchResult(
         params.controller, params.velocity_policy, push.direction, None, None, resolution, max_force
     )
-
-    def trial(force: float) -> bool:
-        res = run_push(params, replace(push, force=force))
-        out.trials.append(_trial(res))
-        return res.survived
-
-    n = math.ceil(max_force / resolution)  # grid index of max_force (top clipped to max_force)
-    lo, hi = 0, n
-    if not trial(0.0):
-        out.min_fallen = 0.0
-    elif trial(min(hi * resolution, max_force)):
-        out.max_survived = float(max_force)
-    else:
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if trial(mid * resolution):
-                lo = mid
-            else:
-                hi = mid
-        out.max_survived = lo * resolution
-        out.min_fallen = min(hi * resolution, max_force)
+    search = _Bisection(out)
+    while search.next_force is not None:
+        search.record(_trial(run_push(params, replace(push, force=search.next_force))))
     out.wall_time = time.perf_counter() - start
     return out
 
@@ -381,11 +413,20 @@ def grid_cells() -> list[tuple[str, str, str]]:
     return [(c, v, d) for c in ("pinv", "qp") for v in ("thesis", "measured") for d in ("x", "y")]
 
 
-def _grid_job(cell: tuple[str, str, str], cfg: dict[str, Any]) -> dict[str, Any]:
-    controller, policy, direction = cell
-    params = push_parameters(controller, policy, cfg["steps"], robot=cfg.get("robot", "legs"))
-    push = Push(0.0, direction, cfg["duration"], cfg["step"], cfg["phase"])
-    return search_max_force(params, push, cfg["max_force"], cfg["resolution"]).summary()
+def _row_trial(row: dict[str, Any]) -> dict[str, Any]:
+    """A search trial from a sweep runner row; a walk that raised stops the search (an error
+    is not a fall)."""
+    if row["status"] != "ok":
+        raise PushError(f"push grid: the walk at {row['push']['force']:g} N raised: {row['error']}")
+    o = row["outcome"]
+    return {
+        "force": float(row["push"]["force"]),
+        "survived": bool(o["survived"]),
+        "fall_time": o["fall_time"],
+        "fall_cause": o["fall_cause"],
+        "steps_completed": o["steps_completed"],
+        "impulse": o["impulse"],
+    }
 
 
 def run_grid(
@@ -393,30 +434,60 @@ def run_grid(
     workers: int = 2,
     progress: bool = True,
     cells: list[tuple[str, str, str]] | None = None,
+    dask: str | None = None,
+    out: str | None = None,
 ) -> tuple[list[dict[str, Any]], float]:
-    """The search of every grid cell in ``workers`` processes; (results in cell order, wall [s]).
+    """The search of every grid cell on the sweep runner; (results in cell order, wall [s]).
 
     ``cfg`` holds ``steps``, ``step``, ``phase``, ``duration`` [s], ``max_force``, ``resolution`` [N]
-    and optionally ``robot`` (default ``"legs"``).
+    and optionally ``robot`` (default ``"legs"``). The cells' bisections advance together in
+    rounds: each round is one :func:`sim.sweep.runner.run_sweep` of every open cell's next walk
+    (``workers`` processes of the local pool, or ``dask``), so the grid runs the same walks as the
+    serial :func:`search_max_force` of each cell. With ``out`` (a ``.jsonl`` results file) every
+    walk is appended as it finishes and a re-run skips the walks already there (resume).
     """
-    from tqdm import tqdm
-
-    from sim.sweep.runner import process_pool
+    from sim.sweep.runner import run_sweep
+    from sim.sweep.spec import Run, run_key
 
     cells = cells or grid_cells()
     start = time.perf_counter()
-    results: list[dict[str, Any] | None] = [None] * len(cells)
-    with (
-        tqdm(total=len(cells), unit="search", disable=not progress, desc="push grid") as bar,
-        process_pool(workers) as pool,
-    ):
-        futures = {pool.submit(_grid_job, c, cfg): i for i, c in enumerate(cells)}
-        for fut in as_completed(futures):
-            i = futures[fut]
-            results[i] = fut.result()
-            bar.update(1)
-            bar.set_postfix_str("/".join(cells[i]) + " done")
-    return [r for r in results if r is not None], time.perf_counter() - start
+    spec = {"name": "push grid", "hash": run_key({"cfg": cfg, "cells": cells})}
+    searches: list[tuple[WalkParameters, Push, _Bisection]] = []
+    for controller, policy, direction in cells:
+        params = push_parameters(controller, policy, cfg["steps"], robot=cfg.get("robot", "legs"))
+        push = Push(0.0, direction, cfg["duration"], cfg["step"], cfg["phase"])
+        result = SearchResult(
+            controller, policy, direction, None, None, cfg["resolution"], cfg["max_force"]
+        )
+        searches.append((params, push, _Bisection(result)))
+    rounds = 0
+    while True:
+        open_ = [i for i, (_, _, b) in enumerate(searches) if b.next_force is not None]
+        if not open_:
+            break
+        rounds += 1
+        runs = [
+            Run(
+                searches[i][0],
+                replace(searches[i][1], force=searches[i][2].next_force),
+                labels={"cell": "/".join(cells[i]), "round": rounds},
+                index=i,
+            )
+            for i in open_
+        ]
+        if progress:
+            print(f"push grid: round {rounds}, {len(runs)} walk(s)", file=sys.stderr)
+        outcome = run_sweep(runs, workers, dask, out, progress=progress, spec=spec)
+        if outcome.lost:
+            raise PushError(f"push grid: walks lost by the engine: {'; '.join(outcome.lost)}")
+        for i, row in zip(open_, outcome.rows, strict=True):
+            searches[i][2].record(_row_trial(row))
+    wall = time.perf_counter() - start
+    results = []
+    for _, _, b in searches:
+        b.out.wall_time = wall
+        results.append(b.out.summary())
+    return results, wall
 
 
 # ---------------------------------------------------------------------------------------- CLI
@@ -485,8 +556,8 @@ def _command(args: argparse.Namespace) -> str:
 def main(args: argparse.Namespace) -> int:
     """``python -m sim push``: 0 done (a single push: survived), 1 a single push fell, 2 bad input
     or an unusable ``--json`` path (checked before any walk; one line on stderr)."""
-    from lipm_opt.io import OutputPathError
-    from sim.cli import CliInputError, check_json, fail, resolve_robot
+    from lipm_opt.io import OutputPathError, check_output_path
+    from sim.cli import CliInputError, check_dask, check_json, fail, resolve_robot
     from sim.walk import flag_message
 
     quick = args.quick
@@ -514,6 +585,11 @@ def main(args: argparse.Namespace) -> int:
                 f"--resolution must be in [{MIN_RESOLUTION:g}, {args.max_force:g}] N (at most "
                 f"--max-force), got {resolution:g}"
             )
+        if args.out is not None:
+            check_output_path(args.out, "--out", (".jsonl",))
+        dask = check_dask(args.dask)
+        if not args.grid and (args.out is not None or args.dask is not None):
+            raise CliInputError("--out and --dask apply to --grid only")
         push = Push(args.force, args.direction, args.duration, step, args.phase)
         params = push_parameters(args.controller, args.velocity_policy, steps, robot=args.robot)
         single = PushSimulation(params, push)  # the push fits the walk (>= one physics step)
@@ -522,7 +598,12 @@ def main(args: argparse.Namespace) -> int:
     except ValueError as exc:  # PushError, WalkParameterError: API names -> flags
         return fail(_push_flags(flag_message(exc)))
     if args.grid:
-        results, wall = run_grid(cfg, workers=args.workers, progress=not args.no_progress)
+        from sim.sweep.errors import SweepError
+
+        try:
+            results, wall = run_grid(cfg, args.workers, not args.no_progress, dask=dask, out=args.out)
+        except (SweepError, PushError) as exc:  # an unreachable scheduler, a walk that raised
+            return fail(exc)
         table = format_table(results)
         print(table)
         print(
@@ -617,6 +698,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "--workers", type=_parse(int, "--workers", 1, 64), default=_DEFAULTS["workers"],
         help="grid worker processes, 1..64 (2)",
     )  # fmt: skip
+    p.add_argument("--out", default=None, metavar="RESULTS.jsonl",
+                   help="--grid: append every walk to this results file (the sweep runner's); a "
+                   "re-run skips the walks already there (resume)")  # fmt: skip
+    p.add_argument("--dask", default=None, metavar="local|ADDRESS",
+                   help="--grid: run the walks on Dask (local: a LocalCluster of --workers "
+                   "processes; tcp://HOST:PORT: a scheduler; default: the local pool)")  # fmt: skip
     p.add_argument("--quick", action="store_true", help="4-step walks pushed in step 2, 50 N resolution")
     p.add_argument("--json", default="push.json", metavar="OUT",
                    help="JSON output (push.json), checked before the walks")  # fmt: skip

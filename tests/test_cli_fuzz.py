@@ -154,6 +154,8 @@ FLAGS = [
     Flag(*PUSH, "--resolution", 1, ("0", "-1", "1e-300", "0.5", "10001", "500")),
     Flag(*PUSH, "--workers", 1, (*SIM_INTS, "0", "65"), valid="1"),
     Flag(*PUSH, "--json", 1, JSON_BAD, numeric=False),
+    Flag(*PUSH, "--out", 1, ("/proc/x/a.jsonl", "missing/a.jsonl", "a.json"), numeric=False),
+    Flag(*PUSH, "--dask", 1, ("", "nonsense", "tcp://"), numeric=False),
     # python -m sim robots
     Flag(*ROBOTS, "--json", 1, JSON_BAD, numeric=False),
     # python -m sim sweep (the spec validated, no walk run: --dry-run)

@@ -201,3 +201,28 @@ def test_grid_cells_and_parallel_runner() -> None:
     assert r["trials"][1]["fall_cause"] and not r["trials"][1]["survived"]
     line = format_table(results).splitlines()[2]
     assert line.startswith("| pinv | thesis | +y | 0 | 2000 | fell at")
+
+
+def test_grid_runs_on_the_sweep_runner_and_resumes(tmp_path: object) -> None:
+    """The grid's bisection on the runner: the same walks and outcomes as the serial search of
+    the cell, every walk in the results file, and a re-run that runs nothing (resume)."""
+    from sim.sweep.runner import ResultsFile
+
+    cfg = {"steps": 1, "step": 1, "phase": 0.5, "duration": 0.1, "max_force": 2000.0,
+           "resolution": 1000.0}  # fmt: skip
+    out = str(tmp_path / "grid.jsonl")  # type: ignore[operator]
+    cell = [("pinv", "thesis", "y")]
+    results, _ = run_grid(cfg, workers=1, progress=False, cells=cell, out=out)
+    serial = search_max_force(
+        push_parameters("pinv", "thesis", 1), Push(0.0, "y", 0.1, 1, 0.5), 2000.0, 1000.0
+    )
+    assert [t["force"] for t in results[0]["trials"]] == [t["force"] for t in serial.trials]
+    assert [t["survived"] for t in results[0]["trials"]] == [t["survived"] for t in serial.trials]
+    assert (results[0]["max_survived"], results[0]["min_fallen"]) == (
+        serial.max_survived,
+        serial.min_fallen,
+    )
+    rows = ResultsFile(out).read()
+    assert sorted(r["push"]["force"] for r in rows) == sorted(t["force"] for t in serial.trials)
+    again, _ = run_grid(cfg, workers=1, progress=False, cells=cell, out=out)
+    assert again[0]["trials"] == results[0]["trials"] and len(ResultsFile(out).read()) == len(rows)

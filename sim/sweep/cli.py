@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import sys
 from pathlib import Path
 from typing import Any, NoReturn
@@ -25,8 +24,6 @@ from typing import Any, NoReturn
 from lipm_opt.io import OutputPathError, check_output_path
 
 __all__ = ["add_parser", "main"]
-
-_ADDRESS = re.compile(r"^((tcp|tls|ucx|inproc)://)?[A-Za-z0-9_.\-\[\]:]+:\d{1,5}$")
 
 
 class _Bad(Exception):
@@ -44,13 +41,12 @@ def _workers(text: str) -> int:
 
 
 def _dask(text: str | None) -> str | None:
-    if text is None or text == "local":
-        return text
-    if not _ADDRESS.match(text):
-        raise _Bad(
-            f"--dask must be 'local' or a scheduler address such as tcp://HOST:PORT, got {text!r}"
-        )
-    return text
+    from sim.cli import CliInputError, check_dask
+
+    try:
+        return check_dask(text)
+    except CliInputError as exc:
+        raise _Bad(str(exc)) from None
 
 
 def _plots_dir(text: str | None) -> Path | None:
