@@ -18,7 +18,12 @@ import pytest
 from nbclient import NotebookClient
 
 NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
-NOTEBOOKS = ("step_length_replanning.ipynb", "step_period.ipynb", "walking.ipynb")
+NOTEBOOKS = (
+    "step_length_replanning.ipynb",
+    "step_period.ipynb",
+    "sweeps.ipynb",
+    "walking.ipynb",
+)
 CELL_TIMEOUT = 300  # [s] per cell; the notebooks take seconds to a minute each
 _PROBE = "import sys\nprint(sys.executable)"
 

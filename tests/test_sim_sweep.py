@@ -299,3 +299,26 @@ def test_report_groups_and_plots_a_results_file(
     assert sim_main(["sweep", "--report", str(pool_file), "--by", "perturb.sensor_delay"]) == 0
     delays = {r["perturbation"]["sensor_delay"] for r in rows}
     assert capsys.readouterr().out.count("\n| ") == len(delays)  # a line per delay
+
+
+def test_a_terrain_axis_reaches_the_plant() -> None:
+    """The terrain of a spec's axis is the walk's ground: each run's plant has the terrain's
+    world boxes with their tops at the profile's height (MuJoCo's compiled geoms), and a bad
+    terrain text is refused naming its axis entry."""
+    import mujoco
+
+    from sim.walk import WalkSimulation
+
+    spec = load_spec(ROOT / "sim" / "sweep" / "specs" / "terrain.toml")
+    runs = spec.runs()
+    terrains = {r.params.terrain for r in runs}
+    assert len(runs) == 18 and terrains >= {"plate:0.02@1.0", "ramp:3deg@1.0+1.0"}
+    for text, top in (("plate:0.02@1.0", 0.02), ("step:0.01@1.0", 0.01)):
+        run = next(r for r in runs if r.params.terrain == text)
+        m = WalkSimulation(run.params).model
+        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "terrain_0")
+        assert g >= 0 and m.geom_bodyid[g] == 0
+        assert m.geom_pos[g, 2] + m.geom_size[g, 2] == pytest.approx(top, abs=1e-12)
+        assert m.geom_pos[g, 0] - m.geom_size[g, 0] == pytest.approx(1.0, abs=1e-12)
+    with pytest.raises(SpecError, match=r"axes\.terrain\[1\].*terrain"):
+        parse_spec({"name": "t", "axes": {"terrain": ["", "plate:9@1"]}}).runs()

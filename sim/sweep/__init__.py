@@ -16,6 +16,7 @@ Public API::
 
 from sim.sweep.errors import PerturbationError, SpecError, SweepError
 from sim.sweep.perturb import Perturbation, apply_perturbation
+from sim.sweep.report import results_frame
 from sim.sweep.runner import (
     ResultsFile,
     SweepOutcome,
@@ -39,6 +40,7 @@ __all__ = [
     "execute",
     "load_spec",
     "parse_spec",
+    "results_frame",
     "run_sweep",
     "walk_summary",
     "without_timing",

@@ -28,7 +28,14 @@ from typing import Any
 from lipm_opt.io import atomic_write, atomic_write_text
 from sim.sweep.errors import SweepError
 
-__all__ = ["axis_keys", "format_csv", "format_markdown", "group_rows", "write_plots"]
+__all__ = [
+    "axis_keys",
+    "format_csv",
+    "format_markdown",
+    "group_rows",
+    "results_frame",
+    "write_plots",
+]
 
 COLUMNS = (
     "runs",
@@ -51,6 +58,43 @@ def axis_keys(rows: Sequence[dict[str, Any]]) -> list[str]:
             if k not in keys:
                 keys.append(k)
     return keys
+
+
+def _flat(prefix: str, d: dict[str, Any] | None, out: dict[str, Any]) -> None:
+    for k, v in (d or {}).items():
+        if isinstance(v, dict):
+            _flat(f"{prefix}{k}.", v, out)
+        else:
+            out[f"{prefix}{k}"] = tuple(v) if isinstance(v, list) else v
+
+
+def results_frame(rows: str | Path | Sequence[dict[str, Any]]) -> Any:
+    """A results file (``.jsonl`` path) or its rows as a ``pandas.DataFrame``, one row per run.
+
+    Columns: ``key``, ``index``, ``status``, ``error``, ``seed``; each grid axis and sampled key
+    under its own name (``period``, ``push.force``, ``perturb.mass_scale``); the walk's outcome
+    fields (``survived``, ``fell``, ``fall_cause``, ``steps_completed``, ``com_rms_xy`` [m], ...);
+    ``push.*``, ``perturbation.*`` and ``timing.*``; lists become tuples. Needs pandas
+    (``pip install -e ".[notebooks]"``); raises SweepError without it.
+    """
+    try:
+        import pandas as pd
+    except ImportError:
+        raise SweepError('results_frame needs pandas: pip install -e ".[notebooks]"') from None
+    if isinstance(rows, str | Path):
+        from sim.sweep.runner import ResultsFile
+
+        rows = ResultsFile(rows, "rows").read()
+    records = []
+    for r in rows:
+        out: dict[str, Any] = {k: r.get(k) for k in ("key", "index", "status", "error", "seed")}
+        out.update({k: value_of(r, k) for k in [*(r.get("axes") or {}), *(r.get("sample") or {})]})
+        _flat("", r.get("outcome"), out)
+        _flat("push.", r.get("push"), out)
+        _flat("perturbation.", r.get("perturbation"), out)
+        _flat("timing.", r.get("timing"), out)
+        records.append(out)
+    return pd.DataFrame.from_records(records)
 
 
 def sample_keys(rows: Sequence[dict[str, Any]]) -> list[str]:

@@ -28,8 +28,9 @@ Axis keys: any :class:`sim.walk.WalkParameters` field (``period``, ``controller`
 ``ft_force_noise``, ``robot``, ...); ``push.force|direction|duration|step|phase``;
 ``perturb.mass_scale|friction_scale|damping_scale|servo_kp_scale|sensor_delay|com_offset``, one
 component ``perturb.com_offset.x|y|z`` [m] or one body ``perturb.body_mass_scale.BODY``. TOML's
-unquoted dotted keys (``push.force = [...]``) are the same. Terrain presets are not part of the
-simulation yet (no terrain on main), so there is no terrain axis.
+unquoted dotted keys (``push.force = [...]``) are the same. The ground is the walk parameter
+``terrain`` (a :mod:`sim.terrain` text such as ``"plate:0.02@1.0"``; ``""`` the flat floor), so a
+terrain axis is a list of those texts (``sim/sweep/specs/terrain.toml``).
 
 Every run is built and validated when the spec is loaded (walk parameters, push, perturbation
 ranges), so a bad value is reported, naming its key (``axes.period[3]``) and the allowed range,
