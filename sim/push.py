@@ -56,6 +56,7 @@ from wbc_qp.walking import Phase
 
 __all__ = [
     "DIRECTIONS",
+    "SUPPORTS",
     "Push",
     "PushError",
     "PushResult",
@@ -70,12 +71,20 @@ __all__ = [
 ]
 
 #: Unit vectors of the push directions (world frame: x forward, y left).
+_D = math.sqrt(0.5)
 DIRECTIONS: dict[str, tuple[float, float, float]] = {
     "x": (1.0, 0.0, 0.0),
     "-x": (-1.0, 0.0, 0.0),
     "y": (0.0, 1.0, 0.0),
     "-y": (0.0, -1.0, 0.0),
+    "x+y": (_D, _D, 0.0),
+    "x-y": (_D, -_D, 0.0),
+    "-x+y": (-_D, _D, 0.0),
+    "-x-y": (-_D, -_D, 0.0),
 }
+#: When in the pushed step the push starts: at ``phase`` of its single support, or of the double
+#: support that follows its touchdown.
+SUPPORTS = ("single", "double")
 #: Largest force accepted [N] (about 17 times the bundled robot's weight).
 MAX_FORCE = 10000.0
 #: Smallest search resolution [N]: a search runs at most ceil(log2(max_force / resolution)) + 2
@@ -104,10 +113,13 @@ def _number(
 class Push:
     """One push on the base body.
 
-    ``force`` magnitude [N] in [0, 10000]; ``direction`` one of :data:`DIRECTIONS`; ``duration``
-    [s] in (0, 1] (rounded to whole physics steps, at least one); ``step`` the walking step it
-    falls in, 1-based (step K is ``WalkReport.steps[K - 1]``), in [1, steps of the walk];
-    ``phase`` the fraction of that step's planned single support at which it starts, in [0, 1).
+    ``force`` magnitude [N] in [0, 10000]; ``direction`` one of :data:`DIRECTIONS` (the axes and
+    the four diagonals, unit vectors in the world xy plane); ``duration`` [s] in (0, 1] (rounded
+    to whole physics steps, at least one); ``step`` the walking step it falls in, 1-based (step K
+    is ``WalkReport.steps[K - 1]``), in [1, steps of the walk]; ``phase`` the fraction, in [0, 1),
+    of that step's planned single support (``support = "single"``: from lift-off to the planned
+    touchdown) or of its double support (``"double"``: r T from the touchdown on) at which it
+    starts.
     """
 
     force: float
@@ -115,6 +127,7 @@ class Push:
     duration: float = 0.1
     step: int = 3
     phase: float = 0.5
+    support: str = "single"
 
     def __post_init__(self) -> None:
         _number("force", self.force, 0.0, MAX_FORCE, "N")
@@ -126,6 +139,8 @@ class Push:
         x = _number("phase", self.phase, 0.0, 1.0, "(fraction of the single support)")
         if x >= 1.0:
             raise PushError(f"phase must be in [0, 1) (fraction of the single support), got {x!r}")
+        if self.support not in SUPPORTS:
+            raise PushError(f"support must be one of {SUPPORTS}, got {self.support!r}")
 
     @property
     def vector(self) -> np.ndarray:
@@ -157,6 +172,7 @@ class PushResult:
             "duration": float(self.push.duration),
             "step": int(self.push.step),
             "phase": float(self.push.phase),
+            "support": self.push.support,
             "applied": self.applied,
             "push_start": self.push_start,
             "push_end": self.push_end,
@@ -206,8 +222,14 @@ class _PushHook:
             self.applied += 1
             self.push_end = float(d.time)
         c = episode.controller
-        if self.t_push is None and c.phase == Phase.SINGLE and c.step_index == self.push.step - 1:
+        if self.t_push is not None or c.step_index != self.push.step - 1:
+            return
+        if self.push.support == "single" and c.phase == Phase.SINGLE:
             self.t_push = c.step_t0 + self.push.phase * (c.touchdown_time - c.step_t0)
+        elif self.push.support == "double" and c.phase == Phase.DOUBLE:
+            # The first physics step after the touchdown: r T of double support from now.
+            p = c.params
+            self.t_push = float(d.time) + self.push.phase * p.double_support_ratio * p.period
 
 
 class PushSimulation:
@@ -455,7 +477,9 @@ def run_grid(
     searches: list[tuple[WalkParameters, Push, _Bisection]] = []
     for controller, policy, direction in cells:
         params = push_parameters(controller, policy, cfg["steps"], robot=cfg.get("robot", "legs"))
-        push = Push(0.0, direction, cfg["duration"], cfg["step"], cfg["phase"])
+        push = Push(
+            0.0, direction, cfg["duration"], cfg["step"], cfg["phase"], cfg.get("support", "single")
+        )
         result = SearchResult(
             controller, policy, direction, None, None, cfg["resolution"], cfg["max_force"]
         )
@@ -497,6 +521,11 @@ def _outcome(fell: bool, fall_time: float | None, cause: str | None) -> str:
     return f"fell at {fall_time:.2f} s ({(cause or '?').split(':')[0]})"
 
 
+def _signed(direction: str) -> str:
+    """A direction with its sign: ``+x``, ``-x``, ``+x-y``."""
+    return direction if direction.startswith("-") else "+" + direction
+
+
 def format_table(rows: list[dict[str, Any]]) -> str:
     """Markdown table of single pushes (``PushResult.summary``) or searches (``SearchResult``)."""
     if rows and "max_survived" in rows[0]:
@@ -513,8 +542,8 @@ def format_table(rows: list[dict[str, Any]]) -> str:
                 t = next(t for t in r["trials"] if t["force"] == r["min_fallen"] and not t["survived"])
                 fall = _outcome(True, t["fall_time"], t["fall_cause"])
             lines.append(
-                f"| {r['controller']} | {r['velocity_policy']} | +{r['direction']} | {ms} | {mf} "
-                f"| {fall} | {len(r['trials'])} |"
+                f"| {r['controller']} | {r['velocity_policy']} | {_signed(r['direction'])} "
+                f"| {ms} | {mf} | {fall} | {len(r['trials'])} |"
             )
         return "\n".join(lines)
     head = (
@@ -524,8 +553,9 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     lines = [head, "|" + "---|" * 9]
     for r in rows:
         lines.append(
-            f"| {r['controller']} | {r['velocity_policy']} | {r['direction']} | {r['force']:.0f} "
-            f"| {r['duration']:g} | {r['impulse']:.2f} | {r['step']} "
+            f"| {r['controller']} | {r['velocity_policy']} | {_signed(r['direction'])} "
+            f"| {r['force']:.0f} | {r['duration']:g} | {r['impulse']:.2f} "
+            f"| {r['step']} ({r['support']} support, {r['phase']:g}) "
             f"| {_outcome(r['fell'], r['fall_time'], r['fall_cause'])} "
             f"| {r['steps_completed']} / {r['steps_requested']} |"
         )
@@ -546,7 +576,7 @@ def _command(args: argparse.Namespace) -> str:
         if getattr(args, flag):
             words.append(f"--{flag}")
     for name in ("robot", "controller", "velocity_policy", "direction", "force", "duration", "step",
-                 "phase", "steps", "max_force", "resolution", "workers"):  # fmt: skip
+                 "phase", "support", "steps", "max_force", "resolution", "workers"):  # fmt: skip
         value = getattr(args, name)
         if value is not None and value != _DEFAULTS.get(name):
             words.append(f"--{name.replace('_', '-')} {value}")
@@ -568,6 +598,7 @@ def main(args: argparse.Namespace) -> int:
         "steps": steps,
         "step": step,
         "phase": args.phase,
+        "support": args.support,
         "duration": args.duration,
         "max_force": args.max_force,
         "resolution": resolution,
@@ -590,7 +621,7 @@ def main(args: argparse.Namespace) -> int:
         dask = check_dask(args.dask)
         if not args.grid and (args.out is not None or args.dask is not None):
             raise CliInputError("--out and --dask apply to --grid only")
-        push = Push(args.force, args.direction, args.duration, step, args.phase)
+        push = Push(args.force, args.direction, args.duration, step, args.phase, args.support)
         params = push_parameters(args.controller, args.velocity_policy, steps, robot=args.robot)
         single = PushSimulation(params, push)  # the push fits the walk (>= one physics step)
     except (CliInputError, OutputPathError) as exc:
@@ -640,7 +671,7 @@ def _push_flags(text: str) -> str:
 
 _DEFAULTS: dict[str, Any] = {
     "robot": "legs", "controller": "qp", "velocity_policy": "thesis", "direction": "x", "force": 150.0,
-    "duration": 0.1, "phase": 0.5, "max_force": 400.0, "workers": 2,
+    "duration": 0.1, "phase": 0.5, "support": "single", "max_force": 400.0, "workers": 2,
 }  # fmt: skip
 
 
@@ -666,7 +697,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "--direction",
         choices=tuple(DIRECTIONS),
         default=_DEFAULTS["direction"],
-        help="world-frame axis (x; write --direction=-x for the negative ones)",
+        help="world-frame direction: an axis or a diagonal (x; write --direction=-x for those "
+        "that start with a minus)",
     )
     p.add_argument("--force", type=_parse(float, "--force", 0.0, MAX_FORCE, "N"),
                    default=_DEFAULTS["force"], metavar="N",
@@ -679,6 +711,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--phase", type=_parse(float, "--phase", 0.0, 1.0, open_high=True),
                    default=_DEFAULTS["phase"], metavar="F",
                    help="start, fraction of the single support, [0, 1) (0.5)")  # fmt: skip
+    p.add_argument("--support", choices=SUPPORTS, default="single",
+                   help="--phase is a fraction of the step's single support (single) or of the "
+                   "double support after its touchdown (double)")  # fmt: skip
     p.add_argument("--steps", type=_parse(int, "--steps", 1, MAX_STEPS), default=None, metavar="N",
                    help=f"walking steps, 1..{MAX_STEPS} (6; --quick 4)")  # fmt: skip
     mode = p.add_mutually_exclusive_group()

@@ -149,6 +149,7 @@ FLAGS = [
     Flag(*PUSH, "--duration", 1, ("0", "-0.1", "1.5", "0.0001")),
     Flag(*PUSH, "--step", 1, (*SIM_INTS, "0", "5", "100001"), valid="1"),
     Flag(*PUSH, "--phase", 1, ("-0.1", "1", "1.5")),
+    Flag(*PUSH, "--support", 1, ("", "triple", "1"), numeric=False),
     Flag(*PUSH, "--steps", 1, (*SIM_INTS, "0", "100001"), valid="4"),
     Flag(*PUSH, "--max-force", 1, ("0", "-1", "10001")),
     Flag(*PUSH, "--resolution", 1, ("0", "-1", "1e-300", "0.5", "10001", "500")),

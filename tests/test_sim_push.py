@@ -58,8 +58,15 @@ def _external_force(m: mujoco.MjModel, d: mujoco.MjData, body: int) -> np.ndarra
     return total
 
 
-def test_impulse_equals_force_times_duration_by_momentum_balance() -> None:
-    push = Push(force=120.0, direction="-y", duration=0.05, step=1, phase=0.4)
+@pytest.mark.parametrize(
+    "push",
+    [
+        Push(force=120.0, direction="-y", duration=0.05, step=1, phase=0.4),
+        Push(force=120.0, direction="x+y", duration=0.05, step=1, phase=0.5, support="double"),
+    ],
+    ids=["-y single support", "x+y double support"],
+)
+def test_impulse_equals_force_times_duration_by_momentum_balance(push: Push) -> None:
     ps = PushSimulation(_params(), push)
     m, d = ps.walk.model, ps.data
     body = ps.base_id
@@ -80,17 +87,26 @@ def test_impulse_equals_force_times_duration_by_momentum_balance() -> None:
     residual = sum(dp - fe for dp, fe in window)
     change = sum(dp for dp, _ in window)
     n = round(0.05 / dt)
-    expected = np.array([0.0, -120.0, 0.0]) * n * dt
+    expected = (
+        120.0
+        * np.array(
+            {"-y": (0.0, -1.0, 0.0), "x+y": (math.sqrt(0.5), math.sqrt(0.5), 0.0)}[push.direction]
+        )
+        * (n * dt)
+    )
     assert ps.push_end - ps.push_start == pytest.approx(n * dt, abs=1e-9)  # type: ignore[operator]
     np.testing.assert_allclose(residual, expected, atol=1e-3 * 6.0)  # 0.1 % of 6 N s
     # The balance matters: the momentum change alone is not F Δt (the contacts react).
     assert np.linalg.norm(change - expected) > 0.1
     res = ps.result()
     assert res.impulse == pytest.approx(6.0, abs=1e-9) and res.applied
-    # the push started at 40 % of the first step's planned single support
     rec = res.report.steps[0]
-    swing = ps.walk.params.swing_duration
-    assert ps.push_start == pytest.approx(rec["t0"] + 0.4 * swing, abs=1.5 * dt)
+    p = ps.walk.params
+    if push.support == "single":  # at 40 % of the first step's planned single support
+        start = rec["t0"] + 0.4 * p.swing_duration
+    else:  # at half the double support r T after the first step's touchdown
+        start = rec["t0"] + rec["touchdown"] + 0.5 * p.double_support_ratio * p.period
+    assert ps.push_start == pytest.approx(start, abs=1.5 * dt)
 
 
 def test_small_push_survived_huge_push_is_a_fall_with_cause_and_time() -> None:

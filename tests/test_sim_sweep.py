@@ -322,3 +322,13 @@ def test_a_terrain_axis_reaches_the_plant() -> None:
         assert m.geom_pos[g, 0] - m.geom_size[g, 0] == pytest.approx(1.0, abs=1e-12)
     with pytest.raises(SpecError, match=r"axes\.terrain\[1\].*terrain"):
         parse_spec({"name": "t", "axes": {"terrain": ["", "plate:9@1"]}}).runs()
+
+
+def test_every_example_spec_validates() -> None:
+    """The example specs load and build every run (what --dry-run checks before a sweep)."""
+    sizes = {}
+    for path in sorted((ROOT / "sim" / "sweep" / "specs").glob("*.toml")):
+        sizes[path.stem] = len(load_spec(path).runs())
+    assert sizes["robustness"] >= 500 and sizes["push_map"] == 112
+    assert sizes["push_map_feedback"] == 9 * 3 * 2 * 8 * 2 and sizes["terrain"] == 18
+    assert min(sizes.values()) >= 1 and len(sizes) >= 9

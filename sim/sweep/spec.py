@@ -25,7 +25,7 @@ A specification (all keys optional except ``name``)::
     "push.direction" = { choice = ["x", "-x", "y", "-y"] }
 
 Axis keys: any :class:`sim.walk.WalkParameters` field (``period``, ``controller``, ``seed``,
-``ft_force_noise``, ``robot``, ...); ``push.force|direction|duration|step|phase``;
+``ft_force_noise``, ``robot``, ...); ``push.force|direction|duration|step|phase|support``;
 ``perturb.mass_scale|friction_scale|damping_scale|servo_kp_scale|sensor_delay|com_offset``, one
 component ``perturb.com_offset.x|y|z`` [m] or one body ``perturb.body_mass_scale.BODY``. TOML's
 unquoted dotted keys (``push.force = [...]``) are the same. The ground is the walk parameter
