@@ -678,6 +678,7 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         "imu_gyro_noise": args.gyro_noise,
         "imu_gyro_bias": tuple(args.gyro_bias),
         "terrain": args.terrain,
+        "ground_adaptation": args.ground_adaptation,
         "feedback_rate": args.feedback_rate,
         "feedback_free_time": args.feedback_free_time,
         "base_angular_velocity": args.base_angular_velocity,
@@ -817,6 +818,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--terrain", default="", metavar="SPEC",
         help="ground the controller does not know, e.g. plate:0.01@1.0 or ramp:3deg@1.0+1 "
         "(sim.terrain; default flat)",
+    )  # fmt: skip
+    p.add_argument(
+        "--ground-adaptation", action="store_true",
+        help="walk ground the planner does not know: landed feet keep their measured pose, "
+        "late touchdowns lower the foot until contact, the CoM height follows the support",
     )  # fmt: skip
     p.add_argument(
         "--feedback-rate", type=number_arg(float, "--feedback-rate", 0.0, 1000.0, "Hz"),

@@ -122,3 +122,59 @@ def test_terrain_on_a_described_robot_keeps_its_home():
 def test_bad_terrain_names_the_flag(text):
     with pytest.raises(TerrainError, match="--terrain"):
         parse_terrain(text)
+
+
+def test_ground_adaptation_walks_onto_and_off_an_unknown_plate() -> None:
+    """A 2 cm plate the planner does not know (issue 11): without ground adaptation the walk
+    falls; with it the landed feet hold their measured height, the plate's height by the terrain
+    profile, and the CoM height reference follows the stance foot up and down again."""
+    from sim.walk import WalkParameters, WalkSimulation
+
+    text = "plate:0.02@1.15+1.0"  # the plate's edges lie between the footprints
+    profile = parse_terrain(text)
+    sim = WalkSimulation(WalkParameters(steps=8, terrain=text, ground_adaptation=True))
+    c = sim.controller
+    holds: list[tuple[float, float, float]] = []  # (x, hold z, measured sole z) at each landing
+    zrefs: list[tuple[float, float]] = []  # (stance sole z, z_ref) at the end of each single support
+    settled: list[tuple[float, ...]] = []  # (x, z) of the landed sole at the end of its DS
+    last = c.phase
+    while sim.step():
+        if c.phase != last and c.phase.double_support_of_step:
+            landed = "right" if c.stance == "left" else "left"
+            i = 0 if landed == "left" else 1
+            mj = sim.plant.sole_positions()[i]
+            holds.append((float(mj[0]), float(c._feet_hold[landed][2]), float(mj[2])))
+        if last.single_support and c.phase != last:
+            i = 0 if c.stance == "left" else 1
+            zrefs.append((float(sim.plant.sole_positions()[i][2]), c.z_ref))
+        if last.double_support_of_step and c.phase != last:  # settled: the end of the DS
+            i = 0 if c.stance == "left" else 1  # the foot landed last is the new stance
+            settled.append(tuple(float(v) for v in sim.plant.sole_positions()[i][[0, 2]]))
+        last = c.phase
+    report = sim.report()
+    assert not report.fell and report.steps_completed == 8 and report.stopped
+    on_plate = [h for h in holds if 1.15 + 0.08 < h[0] < 2.15 - 0.13]
+    assert len(on_plate) >= 3
+    for _, hold, measured in holds:
+        assert hold == pytest.approx(measured, abs=1e-3)  # the measured pose is the hold
+    for x, z in settled:  # MuJoCo's settled sole against the terrain profile
+        assert z == pytest.approx(profile.height(x), abs=1.5e-3)
+    z_walk = c.z_walk
+    for stance_z, z_ref in zrefs:  # the CoM height follows the support
+        assert z_ref - z_walk == pytest.approx(stance_z - c.sole_z_home, abs=2.5e-3)
+    assert max(z for _, z in zrefs) > 0.015
+    blind = WalkSimulation(WalkParameters(steps=8, terrain=text)).run()
+    assert blind.fell  # the level-ground walk (the thesis') does not cross it
+
+
+def test_ground_adaptation_parameters_are_checked() -> None:
+    from wbc_qp.walking import WalkingParameterError, WalkingParameters
+
+    with pytest.raises(WalkingParameterError, match="ground_adaptation must be True or False"):
+        WalkingParameters(ground_adaptation=1)  # type: ignore[arg-type]
+    with pytest.raises(WalkingParameterError, match=r"touchdown_descent_speed .*\(0, 1\] m/s"):
+        WalkingParameters(touchdown_descent_speed=0.0)
+    with pytest.raises(WalkingParameterError, match=r"touchdown_max_descent .*\[0, 0.2\] m"):
+        WalkingParameters(touchdown_max_descent=0.5)
+    with pytest.raises(WalkingParameterError, match=r"landing_xy_fraction .*\[0.5, 1\]"):
+        WalkingParameters(landing_xy_fraction=0.2)

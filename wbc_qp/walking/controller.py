@@ -30,7 +30,7 @@ is held at its touchdown placement (z = 0) by its task.
 from __future__ import annotations
 
 import math
-from dataclasses import fields
+from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
@@ -177,8 +177,17 @@ class WalkingController:
         self.targets.swing_velocity = np.zeros(6)
         self._zmp_hold = com[:2].copy()
         self._feet_hold = {s: cfg.sole_position[s].copy() for s in SIDES}
-        for s in SIDES:
-            self._feet_hold[s][2] = 0.0
+        #: Height [m] of the soles in the home posture (the ground the walk starts on).
+        self.sole_z_home = 0.5 * float(cfg.sole_position["left"][2] + cfg.sole_position["right"][2])
+        if not p.ground_adaptation:  # the thesis' level ground z = 0
+            for s in SIDES:
+                self._feet_hold[s][2] = 0.0
+        # Unknown ground (ground_adaptation): the step's planning gaits (landing at the stance
+        # foot's height), the CoM height ramp (z from, z to, t0 [s], duration [s]) and the late
+        # touchdown's descent (the swing foot lowered past its planned landing).
+        self._gaits = (self.walk_gait, self.stop_gait)
+        self._z_ramp: tuple[float, float, float, float] | None = None
+        self._descending = False
 
         self.phase = Phase.SETTLE
         self.reference: LipmReference | StepPlan | HeadingPlan = hold_reference(com[:2], 0.0, self.omega)
@@ -382,7 +391,19 @@ class WalkingController:
         i_st = SIDES.index(self.stance)
         stance_xy = self._sole(i_st).translation[:2].copy()
         swing_xyz = self._sole(1 - i_st).translation.copy()
-        self.z_ref = self.z_walk if p.constant_height else float(com[2])
+        land_z = 0.0
+        if p.ground_adaptation:
+            land_z = float(self._sole(i_st).translation[2])  # level continuation of the stance
+            self._gaits = (
+                replace(self.walk_gait, landing_height=land_z),
+                replace(self.stop_gait, landing_height=land_z),
+            )
+        if p.ground_adaptation and p.constant_height:
+            z_to = self.z_walk + (land_z - self.sole_z_home)
+            self._z_ramp = (self.z_ref, z_to, t, p.swing_duration)
+        else:
+            self.z_ref = self.z_walk if p.constant_height else float(com[2])
+        walk_gait, stop_gait = self._gaits
         is_stop = p.stop and k >= p.steps
         plan: Any
         if is_stop:
@@ -395,7 +416,7 @@ class WalkingController:
                 plan = self._plan_turned(t, com, vcom, stance_xy, swing_xyz, stop_fwd=fwd)
             else:
                 plan = plan_stop(
-                    self.stop_gait,
+                    stop_gait,
                     com[:2],
                     vcom[:2],
                     stance_xy,
@@ -409,7 +430,7 @@ class WalkingController:
             self.swing = plan.swing_trajectory
             self.phase = Phase.STOP_SINGLE
         elif p.replan or self.master_plan is None:
-            gait = self.walk_gait
+            gait = walk_gait
             if not p.replan:
                 gait = GaitParameters(**{**_gait_kwargs(gait), "n_preview": max(p.steps, 1)})
             if self.turning:
@@ -425,7 +446,7 @@ class WalkingController:
             plan = self.master_plan
             self.reference = plan
             self.swing = quintic_swing(
-                swing_xyz, plan.footholds[k], t, p.swing_duration, p.swing_height, landing_height=0.0
+                swing_xyz, plan.footholds[k], t, p.swing_duration, p.swing_height, landing_height=land_z
             )
             self.phase = Phase.SINGLE
         self.step_t0 = t
@@ -504,12 +525,12 @@ class WalkingController:
         yaw = (self.heading[swing], land)
         if stop_fwd is None:
             plan = plan_in_heading(
-                psi, self.walk_gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t,
+                psi, self._gaits[0], com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t,
                 swing_yaw=yaw,
             )  # fmt: skip
         else:
             plan = plan_in_heading(
-                psi, self.stop_gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t,
+                psi, self._gaits[1], com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t,
                 swing_yaw=yaw, stop=True, stance_foot=stance_xy, stop_step_length=stop_fwd,
             )  # fmt: skip
         self.heading[swing] = land
@@ -531,9 +552,19 @@ class WalkingController:
 
     def _begin_double(self, t: float) -> None:
         self._ds_base = self.stance
+        self._descending = False
+        adapt = self.params.ground_adaptation
         for i, s in enumerate(SIDES):
             self._feet_hold[s] = self._sole(i).translation.copy()
-            self._feet_hold[s][2] = 0.0
+            if not adapt:
+                self._feet_hold[s][2] = 0.0
+        if adapt and not self.turning:  # the landed foot keeps the tilt it landed with
+            landed = _other(self.stance)
+            rot = self._sole(SIDES.index(landed)).rotation.copy()
+            if landed == "left":
+                self.targets.left_foot_rotation = rot
+            else:
+                self.targets.right_foot_rotation = rot
         rec = self.step_records[-1]
         rec["landing"] = self._feet_hold[_other(self.stance)][:2].tolist()
         rec["touchdown"] = t - self.step_t0
@@ -565,7 +596,15 @@ class WalkingController:
                 and float(normal[swing_side]) > p.touchdown_force
             )
             if t >= self.touchdown_time - 1e-9 or early:
-                self._begin_double(t)
+                late = t - self.touchdown_time
+                if (
+                    p.ground_adaptation
+                    and float(normal[swing_side]) <= p.touchdown_force
+                    and p.touchdown_descent_speed * late < p.touchdown_max_descent
+                ):
+                    self._descending = True  # no ground yet: keep lowering the foot
+                else:
+                    self._begin_double(t)
         if self.phase.double_support_of_step and t >= self.step_end - 1e-9:
             if self.phase == Phase.DOUBLE:
                 self.steps_completed += 1
@@ -633,6 +672,10 @@ class WalkingController:
         if self.phase == Phase.START and p.com_height_offset:
             u = min(max((t - self.t_start) / p.start_duration, 0.0), 1.0)
             self.z_ref = self.z_home + p.com_height_offset * u * u * (3.0 - 2.0 * u)
+        if self._z_ramp is not None:  # the CoM height follows the support (ground_adaptation)
+            z0, z1, tz, dz = self._z_ramp
+            u = min(max((t - tz) / dz, 0.0), 1.0)
+            self.z_ref = z0 + (z1 - z0) * u * u * (3.0 - 2.0 * u)
         tg.com_position[2] = self.z_ref
         if p.stabilizer:
             cmd = self.stabilizer_law.command(c_ref, cv_ref, p_ref, com[:2], zmp_f)
@@ -648,6 +691,24 @@ class WalkingController:
             swing_name = _other(support)
             sp, sv, _ = self.swing.evaluate(t)
             swing_pos = sp[0]
+            if p.ground_adaptation and not self.turning:
+                # Unknown ground: the foot reaches its landing xy at landing_xy_fraction of the
+                # swing and comes down vertically, so a higher ground is met above the landing
+                # point, not at the edge of a step (the xy quintic run faster by 1 / fraction).
+                f = p.landing_xy_fraction
+                t0s = self.swing.t0
+                tw = t0s + min((t - t0s) / f, self.swing.duration)
+                spw, svw, _ = self.swing.evaluate(tw)
+                swing_pos = swing_pos.copy()
+                swing_pos[:2] = spw[0, :2]
+                sv = sv.copy()
+                sv[0, :2] = svw[0, :2] / f if t - t0s < f * self.swing.duration else 0.0
+            if self._descending:  # late touchdown: straight down from the planned landing
+                v_down = p.touchdown_descent_speed
+                swing_pos = swing_pos.copy()
+                swing_pos[2] -= v_down * (t - self.touchdown_time)
+                sv = sv.copy()
+                sv[0, 2] = -v_down
             (tg.right_foot_position if swing_name == "right" else tg.left_foot_position)[:] = swing_pos
             tg.swing_velocity[0:3] = sv[0]
             self._soften(swing_name, t >= self.touchdown_time - p.landing_lead)

@@ -123,6 +123,16 @@ class WalkingParameters:
         (:class:`lipm_opt.feedback.Replanner`: the landing within the robot's stepping limits,
         recovery over several steps when one cannot capture the state, the swing retargeted);
         ``feedback_free_time`` replans the remaining step time too.
+    Unknown ground (beyond the thesis, issue 11)
+        ``ground_adaptation``: the walk does not assume level ground at z = 0. A landed foot's
+        measured pose (height and tilt) becomes its reference; each swing plans to land at the
+        stance foot's height (level continuation, the ground ahead being unknown) and, when no
+        contact has come at the planned touchdown, keeps lowering the foot at
+        ``touchdown_descent_speed`` [m/s] for up to ``touchdown_max_descent`` [m] until the sensed
+        normal force exceeds ``touchdown_force``; the CoM height reference follows the stance
+        foot's height (smoothly over the single support); the swing foot reaches its landing xy
+        at ``landing_xy_fraction`` of the swing, in [0.5, 1], and comes down vertically (a step
+        up is met above the landing point, not at its edge). Off: the thesis' level ground.
     Base state
         ``base_state`` ``"truth"`` (the plant's base pose and velocity, as a simulator gives them)
         or ``"estimated"`` (:class:`wbc_qp.walking.BaseStateEstimator`: IMU orientation and
@@ -180,6 +190,10 @@ class WalkingParameters:
     touchdown_min_fraction: float = 0.7
     touchdown_force: float = 50.0
     contact_threshold: float = 10.0
+    ground_adaptation: bool = False
+    touchdown_descent_speed: float = 0.2
+    touchdown_max_descent: float = 0.05
+    landing_xy_fraction: float = 0.8
     settle_time: float = 0.3
     start_duration: float = 1.0
     start_transfer: float = 0.3
@@ -252,6 +266,15 @@ class WalkingParameters:
                 f"feedback_free_time must be True or False, got {self.feedback_free_time!r}"
             )
         check_number("contact_threshold", self.contact_threshold, 0.0, 1000.0, "N")
+        if not isinstance(self.ground_adaptation, bool):
+            raise WalkingParameterError(
+                f"ground_adaptation must be True or False, got {self.ground_adaptation!r}"
+            )
+        check_number(
+            "touchdown_descent_speed", self.touchdown_descent_speed, 0.0, 1.0, "m/s", open_low=True
+        )
+        check_number("touchdown_max_descent", self.touchdown_max_descent, 0.0, 0.2, "m")
+        check_number("landing_xy_fraction", self.landing_xy_fraction, 0.5, 1.0)
         check_number("settle_time", self.settle_time, 0.0, 10.0, "s")
         check_number("start_duration", self.start_duration, 0.2, 10.0, "s")
         check_number("start_transfer", self.start_transfer, 0.0, self.start_duration, "s", open_low=True)
