@@ -312,14 +312,15 @@ def test_a_terrain_axis_reaches_the_plant() -> None:
     spec = load_spec(ROOT / "sim" / "sweep" / "specs" / "terrain.toml")
     runs = spec.runs()
     terrains = {r.params.terrain for r in runs}
-    assert len(runs) == 18 and terrains >= {"plate:0.02@1.0", "ramp:3deg@1.0+1.0"}
-    for text, top in (("plate:0.02@1.0", 0.02), ("step:0.01@1.0", 0.01)):
+    assert len(runs) == 36 and terrains >= {"plate:0.02@1.0", "ramp:3deg@1.15+1.0"}
+    assert {r.params.ground_adaptation for r in runs} == {False, True}
+    for text, top, x0 in (("plate:0.02@1.0", 0.02, 1.0), ("step:0.01@1.15", 0.01, 1.15)):
         run = next(r for r in runs if r.params.terrain == text)
         m = WalkSimulation(run.params).model
         g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "terrain_0")
         assert g >= 0 and m.geom_bodyid[g] == 0
         assert m.geom_pos[g, 2] + m.geom_size[g, 2] == pytest.approx(top, abs=1e-12)
-        assert m.geom_pos[g, 0] - m.geom_size[g, 0] == pytest.approx(1.0, abs=1e-12)
+        assert m.geom_pos[g, 0] - m.geom_size[g, 0] == pytest.approx(x0, abs=1e-12)
     with pytest.raises(SpecError, match=r"axes\.terrain\[1\].*terrain"):
         parse_spec({"name": "t", "axes": {"terrain": ["", "plate:9@1"]}}).runs()
 
@@ -330,5 +331,5 @@ def test_every_example_spec_validates() -> None:
     for path in sorted((ROOT / "sim" / "sweep" / "specs").glob("*.toml")):
         sizes[path.stem] = len(load_spec(path).runs())
     assert sizes["robustness"] >= 500 and sizes["push_map"] == 112
-    assert sizes["push_map_feedback"] == 9 * 3 * 2 * 8 * 2 and sizes["terrain"] == 18
+    assert sizes["push_map_feedback"] == 9 * 3 * 2 * 8 * 2 and sizes["terrain"] == 36
     assert min(sizes.values()) >= 1 and len(sizes) >= 9
