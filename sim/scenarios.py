@@ -20,7 +20,9 @@ the measured x_u, so it needs, and mostly rides, reach bounds); ``sensor_noise``
 Gaussian force-torque noise; ``long_walk`` 200 steps at the thesis gait; ``fast_walk`` 200 steps
 at T = 0.7 s; ``tall_walk`` with the CoM 8 cm higher, knees near straight, where the
 pseudo-inverse meets the singularity and the damped, joint-limited QP does not; ``turning`` at
-10°/step (beyond the thesis, its future work), 36 steps: a full circle (quick: 9 steps, 90°).
+10°/step (beyond the thesis, its future work), 36 steps: a full circle (quick: 9 steps, 90°);
+``unknown_ground`` over a 2 cm plate the planner does not know, with ground adaptation (landed
+feet keep their measured pose, the CoM height follows the support).
 
 ``--quick`` shortens every scenario (see :func:`scenarios`) so that the table runs in minutes.
 """
@@ -145,6 +147,15 @@ _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]]
         36,
         9,
         {"turn_per_step": math.radians(10.0)},
+        ("pinv", "qp"),
+    ),
+    (
+        "unknown_ground",
+        "defaults + ground adaptation, an unknown 2 cm plate over x in [1.15, 2.15] m",
+        "- (future work)",
+        20,
+        10,
+        {"terrain": "plate:0.02@1.15+1.0", "ground_adaptation": True},
         ("pinv", "qp"),
     ),
 )
