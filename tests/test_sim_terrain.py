@@ -178,3 +178,35 @@ def test_ground_adaptation_parameters_are_checked() -> None:
         WalkingParameters(touchdown_max_descent=0.5)
     with pytest.raises(WalkingParameterError, match=r"landing_xy_fraction .*\[0.5, 1\]"):
         WalkingParameters(landing_xy_fraction=0.2)
+
+
+def test_ground_adaptation_settles_the_feet_onto_an_unknown_ramp() -> None:
+    """A 3° ramp the planner does not know: each landed foot settles onto it (its CoP admittance
+    tilts the held rotation), so at the end of every double support the sole's pitch in MuJoCo
+    is the slope of the terrain profile under it, and the walk does not fall."""
+    import math
+
+    from sim.walk import WalkParameters, WalkSimulation
+
+    text = "ramp:3deg@1.15+1.0"
+    profile = parse_terrain(text)
+    sim = WalkSimulation(WalkParameters(steps=10, terrain=text, ground_adaptation=True))
+    c = sim.controller
+    pitches = []  # (measured sole pitch, ground pitch) [deg]
+    last = c.phase
+    while sim.step():
+        if last.double_support_of_step and c.phase != last:
+            i = 0 if c.stance == "left" else 1  # the foot that landed last, now the stance
+            x = float(sim.plant.sole_positions()[i][0])
+            rot = sim.data.site_xmat[sim.plant.sole_site[i]].reshape(3, 3)
+            slope = (profile.height(x + 0.01) - profile.height(x - 0.01)) / 0.02
+            pitches.append(
+                (math.degrees(math.atan2(-rot[2, 0], rot[2, 2])), -math.degrees(math.atan(slope)))
+            )
+        last = c.phase
+    report = sim.report()
+    assert not report.fell and report.steps_completed == 10
+    on_ramp = [p for p in pitches if abs(p[1]) > 2.9]
+    assert len(on_ramp) >= 3
+    for measured, ground in pitches:
+        assert measured == pytest.approx(ground, abs=0.5)

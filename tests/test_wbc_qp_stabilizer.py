@@ -244,3 +244,28 @@ def test_stance_ankle_compensator_makes_the_sole_horizontal() -> None:
             pin.framesForwardKinematics(model, d, q2)
             normal = d.oMf[model.getFrameId(f"{side}_sole")].rotation[:, 2]
             assert np.abs(normal - [0.0, 0.0, 1.0]).max() <= 1e-12
+
+
+def test_stance_ankle_compensator_aims_the_sole_at_a_given_normal() -> None:
+    """With a ground normal (a foot on a slope) the compensation brings the sole normal onto it
+    (Pinocchio forward kinematics of the compensated configuration)."""
+    model = load_pinocchio()
+    mj = load_mujoco()
+    q = StateMap(mj, model).q_to_pinocchio(mj.key("home").qpos)
+    cfg = Configuration(model, q=q)
+    comp = StanceAnkleCompensator(cfg)
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        qt = q.copy()
+        qt[7:] += rng.uniform(-0.1, 0.1, 12)
+        cfg.update(qt)
+        n = pin.exp3(rng.uniform(-0.08, 0.08, 3)) @ np.array([0.0, 0.0, 1.0])  # up to ~5°
+        for side in ("left", "right"):
+            dq = np.zeros(12)
+            comp.add_to(dq, side, tuple(n.tolist()))
+            q2 = qt.copy()
+            q2[7:] += dq
+            d = model.createData()
+            pin.framesForwardKinematics(model, d, q2)
+            normal = d.oMf[model.getFrameId(f"{side}_sole")].rotation[:, 2]
+            assert np.abs(normal - n).max() <= 1e-12

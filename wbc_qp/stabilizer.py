@@ -352,16 +352,31 @@ class StanceAnkleCompensator:
         self.add_to(out, side)
         return out
 
-    def add_to(self, q_ref: np.ndarray, side: str) -> None:
+    def add_to(
+        self, q_ref: np.ndarray, side: str, normal: tuple[float, float, float] | None = None
+    ) -> None:
         """Add :meth:`compensation` of ``side`` to ``q_ref`` (12,) [rad] in place (its two ankle
-        entries only; plain floats, the per-tick form)."""
+        entries only; plain floats, the per-tick form).
+
+        ``normal``: the unit world direction the sole normal is brought to (the ground's normal
+        under a foot on a slope; beyond the thesis); default the vertical of (4.14).
+        """
         cfg = self.config
         try:
             parent_joint, placement, i5, i6, iq5, iq6 = self._joints[side]
         except KeyError:
             raise WbcInputError(f"side must be 'left' or 'right', got {side!r}") from None
-        # world z seen from the parent frame: the last row of R_parent R_placement
-        r2x, r2y, r2z = cfg.data.oMi[parent_joint].rotation[2].tolist()
+        # the target direction seen from the parent frame, n^T R_parent R_placement (for the
+        # vertical: the last row of R_parent R_placement)
+        rot = cfg.data.oMi[parent_joint].rotation
+        if normal is None:
+            r2x, r2y, r2z = rot[2].tolist()
+        else:
+            nx, ny, nz = normal
+            (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = rot.tolist()
+            r2x = nx * a00 + ny * a10 + nz * a20
+            r2y = nx * a01 + ny * a11 + nz * a21
+            r2z = nx * a02 + ny * a12 + nz * a22
         (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = placement
         wx = r2x * p00 + r2y * p10 + r2z * p20
         wy = r2x * p01 + r2y * p11 + r2z * p21

@@ -188,6 +188,9 @@ class WalkingController:
         self._gaits = (self.walk_gait, self.stop_gait)
         self._z_ramp: tuple[float, float, float, float] | None = None
         self._descending = False
+        #: Ground normal (world, unit) under each foot that the stance-ankle compensator aims the
+        #: sole at: None the vertical; with ground_adaptation the landed foot's settled normal.
+        self._ground_normal: dict[str, tuple[float, float, float] | None] = {s: None for s in SIDES}
 
         self.phase = Phase.SETTLE
         self.reference: LipmReference | StepPlan | HeadingPlan = hold_reference(com[:2], 0.0, self.omega)
@@ -561,6 +564,8 @@ class WalkingController:
         if adapt and not self.turning:  # the landed foot keeps the tilt it landed with
             landed = _other(self.stance)
             rot = self._sole(SIDES.index(landed)).rotation.copy()
+            nx, ny, nz = rot[:, 2].tolist()
+            self._ground_normal[landed] = (nx, ny, nz)
             if landed == "left":
                 self.targets.left_foot_rotation = rot
             else:
@@ -569,6 +574,35 @@ class WalkingController:
         rec["landing"] = self._feet_hold[_other(self.stance)][:2].tolist()
         rec["touchdown"] = t - self.step_t0
         self.phase = Phase.STOP_DOUBLE if self.phase == Phase.STOP_SINGLE else Phase.DOUBLE
+
+    def _settle_landed(self, meas: Measurement) -> None:
+        """Unknown ground: tilt the landed foot's held rotation toward the ground while its
+        centre of pressure sits near an edge of the sole (the foot rests on that edge, not
+        flat): a CoP admittance, ``landing_cop_rate`` [rad/(m s)] times the CoP's distance beyond
+        70 % of the sole's half-length (half-width); the compensator (4.14) then aims the sole at
+        that tilt's normal."""
+        side = _other(self.stance)
+        i = SIDES.index(side)
+        w = meas.foot_wrenches[i]
+        fz = float(w[2])
+        if fz <= self.params.contact_threshold:
+            return
+        lx, ly = -float(w[4]) / fz, float(w[3]) / fz
+        r = self.robot.feet[side]
+        cx, cy = 0.5 * (r.x_max + r.x_min), 0.5 * (r.y_max + r.y_min)
+        hx, hy = 0.5 * (r.x_max - r.x_min), 0.5 * (r.y_max - r.y_min)
+        ex = max(abs(lx - cx) - 0.7 * hx, 0.0) * math.copysign(1.0, lx - cx)
+        ey = max(abs(ly - cy) - 0.7 * hy, 0.0) * math.copysign(1.0, ly - cy)
+        k = self.params.landing_cop_rate
+        if (ex == 0.0 and ey == 0.0) or k == 0.0:
+            return
+        dt = 1.0 / self.params.control_rate
+        d_pitch, d_roll = -k * ex * dt, k * ey * dt
+        name = "left_foot_rotation" if side == "left" else "right_foot_rotation"
+        rot = getattr(self.targets, name) @ pin.rpy.rpyToMatrix(d_roll, d_pitch, 0.0)
+        setattr(self.targets, name, rot)
+        nx, ny, nz = rot[:, 2].tolist()
+        self._ground_normal[side] = (nx, ny, nz)
 
     def _finish(self) -> JointCommand:
         self.phase = Phase.ENDED
@@ -716,6 +750,8 @@ class WalkingController:
                 self._turn_targets(t, swing_name)
         else:
             support = "double"
+            if p.ground_adaptation and ph.double_support_of_step and not self.turning:
+                self._settle_landed(meas)
             tg.left_foot_position[:] = self._feet_hold["left"]
             tg.right_foot_position[:] = self._feet_hold["right"]
             tg.swing_velocity[0:3] = 0.0
@@ -741,11 +777,12 @@ class WalkingController:
         if p.ankle_compensator:
             if q_ref is out.q_ref:  # (the WBC's own reference stays untouched)
                 q_ref = q_ref.copy()
+            n = self._ground_normal
             if support == "double":
-                self.compensator.add_to(q_ref, "left")
-                self.compensator.add_to(q_ref, "right")
+                self.compensator.add_to(q_ref, "left", n["left"])
+                self.compensator.add_to(q_ref, "right", n["right"])
             else:
-                self.compensator.add_to(q_ref, support)
+                self.compensator.add_to(q_ref, support, n[support])
         # The stiffness scale is shared between commands until it changes (a new array then).
         self._command = JointCommand(q_ref, self._scale_out)
 

@@ -132,7 +132,11 @@ class WalkingParameters:
         normal force exceeds ``touchdown_force``; the CoM height reference follows the stance
         foot's height (smoothly over the single support); the swing foot reaches its landing xy
         at ``landing_xy_fraction`` of the swing, in [0.5, 1], and comes down vertically (a step
-        up is met above the landing point, not at its edge). Off: the thesis' level ground.
+        up is met above the landing point, not at its edge). In the double support the landed
+        foot's held tilt follows its centre of pressure while that sits near an edge of the sole
+        (``landing_cop_rate`` [rad/(m s)], 0 off: the foot settles flat onto a slope) and the
+        stance-ankle compensator aims the sole at the settled tilt instead of the vertical.
+        Off: the thesis' level ground.
     Base state
         ``base_state`` ``"truth"`` (the plant's base pose and velocity, as a simulator gives them)
         or ``"estimated"`` (:class:`wbc_qp.walking.BaseStateEstimator`: IMU orientation and
@@ -194,6 +198,7 @@ class WalkingParameters:
     touchdown_descent_speed: float = 0.2
     touchdown_max_descent: float = 0.05
     landing_xy_fraction: float = 0.8
+    landing_cop_rate: float = 20.0
     settle_time: float = 0.3
     start_duration: float = 1.0
     start_transfer: float = 0.3
@@ -275,6 +280,7 @@ class WalkingParameters:
         )
         check_number("touchdown_max_descent", self.touchdown_max_descent, 0.0, 0.2, "m")
         check_number("landing_xy_fraction", self.landing_xy_fraction, 0.5, 1.0)
+        check_number("landing_cop_rate", self.landing_cop_rate, 0.0, 200.0, "rad/(m s)")
         check_number("settle_time", self.settle_time, 0.0, 10.0, "s")
         check_number("start_duration", self.start_duration, 0.2, 10.0, "s")
         check_number("start_transfer", self.start_transfer, 0.0, self.start_duration, "s", open_low=True)
