@@ -93,6 +93,7 @@ from sim.monitor import FallCause, FallMonitor
 from sim.plant import MujocoPlant
 from sim.recorder import WalkRecorder
 from sim.sensors import FootSensorParams
+from wbc_qp.limits import drive_speed_limits
 from wbc_qp.walking import (
     MAX_TURN_PER_STEP,
     PHASE_NAMES,
@@ -337,16 +338,22 @@ def _jsonable(x: Any) -> Any:
 # --------------------------------------------------------------------------------- simulation
 def walking_robot(desc: Any, pin_model: Any, plant: MujocoPlant) -> WalkingRobot:
     """The :class:`~wbc_qp.walking.WalkingRobot` of a robot description: its sole frames, foot
-    rectangles and base frame, the plant's servo stiffness, the description's velocity limits
-    (Pinocchio's joint order) and the turn limit from its hip-yaw range."""
+    rectangles and base frame, the plant's servo stiffness, the simulated drives' speed bound
+    effort / damping as velocity limits (:func:`wbc_qp.limits.drive_speed_limits`: the plant's,
+    not the rated ``velocity_limits``, which the plant does not enforce; Pinocchio's joint order)
+    and the turn limit from its hip-yaw range."""
     names = [pin_model.names[j] for j in range(2, pin_model.njoints)]
+    speed = drive_speed_limits(
+        np.array([desc.effort_limits[n] for n in names]),
+        np.array([desc.joint_damping[n] for n in names]),
+    )
     return WalkingRobot(
         model=pin_model,
         sole_frames=desc.pin_sole_frames,
         feet=dict(desc.feet),
         base_frame=desc.base_frame,
         servo_kp=plant.servo_kp(),
-        velocity_limits=np.array([desc.velocity_limits[n] for n in names]),
+        velocity_limits=speed,
         max_turn_per_step=_turn_limit(desc),
         stepping_limits=stepping_limits(desc),
     )

@@ -75,3 +75,57 @@ def test_validation() -> None:
         JointLimits(LO, HI, VEL, margin=10.0)
     with pytest.raises(WbcInputError, match="upper > lower"):
         JointLimits(HI, LO, VEL)
+
+
+def test_drive_speed_limit_is_the_damped_drive_steady_state() -> None:
+    """τ_max / b against MuJoCo: a damped hinge driven at its effort limit settles at that speed."""
+    import mujoco
+
+    from wbc_qp.limits import drive_speed_limits
+
+    tau, b = 55.7, 10.0
+    xml = f"""<mujoco><option timestep="0.001" gravity="0 0 0" integrator="implicitfast"/>
+      <worldbody><body><joint name="j" type="hinge" axis="0 1 0" damping="{b}" armature="0.1"/>
+        <geom type="box" size="0.05 0.05 0.2" mass="3"/></body></worldbody>
+      <actuator><motor joint="j" forcelimited="true" forcerange="-{tau} {tau}" ctrlrange="-1e4 1e4"
+        ctrllimited="true"/></actuator></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    d.ctrl[0] = 1e4  # saturated: the actuator gives its effort limit
+    for _ in range(3000):
+        mujoco.mj_step(m, d)
+    assert d.qvel[0] == pytest.approx(drive_speed_limits(np.array([tau]), np.array([b]))[0], rel=1e-6)
+
+
+def test_walk_limits_are_the_plants_drive_speeds() -> None:
+    """The simulated walk's velocity limits are effort / damping of the MuJoCo plant itself."""
+    import mujoco
+
+    from sim.walk import WalkSimulation
+
+    sim = WalkSimulation()
+    m, pm = sim.model, sim.controller.model
+    expected = []
+    for j in range(2, pm.njoints):
+        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, pm.names[j])
+        act = [a for a in range(m.nu) if m.actuator_trnid[a, 0] == jid]
+        assert len(act) == 1
+        expected.append(m.actuator_forcerange[act[0], 1] / m.dof_damping[m.jnt_dofadr[jid]])
+    np.testing.assert_allclose(sim.wbc.limits.velocity, expected, rtol=1e-12)
+    assert np.all(sim.wbc.limits.velocity > VEL)  # above every rated limit of the bundled legs
+
+
+@pytest.mark.parametrize(
+    ("effort", "damping", "match"),
+    [
+        ([1.0, -2.0], [1.0, 1.0], r"effort must be finite and in \(0, inf\) \[N m\]"),
+        ([1.0, 2.0], [1.0, 0.0], r"damping must be finite and in \(0, inf\) \[N m s/rad\]"),
+        ([1.0, 2.0], [1.0, np.nan], r"damping must be finite"),
+        ([1.0, 2.0], [1.0], r"effort and damping must be \(n,\) arrays of one size"),
+    ],
+)
+def test_drive_speed_limits_bad_input(effort: list, damping: list, match: str) -> None:
+    from wbc_qp.limits import drive_speed_limits
+
+    with pytest.raises(WbcInputError, match=match):
+        drive_speed_limits(np.array(effort), np.array(damping))

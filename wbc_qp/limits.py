@@ -15,6 +15,19 @@ act on that reference:
     itself (kinematic use, δt = dt, where both readings coincide).
   - ``"none"``: position limits only.
 
+Which velocity limit (issue 10, measured at the speed edge of the bundled legs): the rated joint
+speeds of the thesis' URDF (appendix ``leg_k_joint_max_vel``, 2.27-3.64 rad/s, the description's
+``velocity_limits``) are below what the bundled gaits ask at T <= 0.6 s: the pseudo-inverse walk of
+``sim walk --period 0.6 --step-length 0.25`` moves the swing hip pitch, knee and ankle pitch at up
+to 4.6 rad/s, above a rated limit in 43 % of its ticks (mid swing, not a transient), and the one of
+T = 1 s, Δx = 0.4 m runs the knee at 13.5 rad/s (4.2 x rated). The simulated plant has no velocity
+cap; what bounds its joints is the drive itself: a servo at its effort limit τ_max against the
+joint's viscous damping b cannot turn faster than τ_max / b in steady state
+(:func:`drive_speed_limits`; 4.27-13.8 rad/s for the bundled legs, e.g. the pinv walk's hip yaw
+peaks at 4.27 = 42.7 N m / 10 N m s/rad). The simulated walk enforces that bound of the plant
+(``sim.walk.walking_robot``); a controller of the real robot passes its rated limits, with which
+those gaits cannot be walked.
+
 Feasible by construction (pink#206): the position interval is clipped into the interval the velocity
 limit allows around its anchor (q_ref,prev or q). Where they overlap this is their intersection;
 otherwise the reference moves toward the range at the limit speed. The lower bound never exceeds
@@ -30,6 +43,33 @@ import numpy as np
 from .exceptions import WbcInputError, check_positive
 
 VELOCITY_MODES = ("reference_rate", "increment", "none")
+
+
+def drive_speed_limits(effort: np.ndarray, damping: np.ndarray) -> np.ndarray:
+    """Steady-state speed bound ``τ_max / b`` [rad/s] of damped joint drives (module docstring).
+
+    A joint driven by at most ``effort`` τ_max [N m] against viscous damping b [N m s/rad] reaches
+    ``|q̇| = τ_max / b`` when the whole effort goes into the damping (no load, no acceleration).
+
+    Args:
+        effort: effort limits τ_max (n,) [N m], finite and > 0.
+        damping: joint damping b (n,) [N m s/rad], finite and > 0 (an undamped joint has no such
+            bound: give its rated velocity limit instead).
+
+    Raises:
+        WbcInputError: shapes differ or a value is out of range (the message names the parameter).
+    """
+    tau = np.asarray(effort, dtype=float)
+    b = np.asarray(damping, dtype=float)
+    if tau.ndim != 1 or b.shape != tau.shape:
+        raise WbcInputError(
+            f"effort and damping must be (n,) arrays of one size, got {tau.shape}, {b.shape}"
+        )
+    if not np.all(np.isfinite(tau)) or np.any(tau <= 0.0):
+        raise WbcInputError(f"effort must be finite and in (0, inf) [N m], got {tau}")
+    if not np.all(np.isfinite(b)) or np.any(b <= 0.0):
+        raise WbcInputError(f"damping must be finite and in (0, inf) [N m s/rad], got {b}")
+    return tau / b
 
 
 class Constraint(NamedTuple):

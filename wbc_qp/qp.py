@@ -142,10 +142,13 @@ def primal_residual(p: QpProblem, x: np.ndarray) -> float:
     return r
 
 
+_MAX = np.maximum.reduce  # (the ufunc's own reduce: ndarray.max adds a Python-level wrapper)
+
+
 def _box_violation(lower: np.ndarray | None, upper: np.ndarray | None, x: np.ndarray) -> float:
     """Max violation of ``lower <= x <= upper`` (NaN for a non-finite x)."""
-    if lower is not None and upper is not None:  # (both: the controller's case, one reduction)
-        r = float(np.maximum(lower - x, x - upper).max())
+    if lower is not None and upper is not None:  # (both: the controller's case)
+        r = float(_MAX(np.maximum(lower - x, x - upper)))
         if not math.isfinite(r):  # NaN or inf in x (or a NaN bound) makes r NaN or inf
             return float("nan")
         return max(r, 0.0)
@@ -172,7 +175,7 @@ def dual_residual(
         g += p.A.T @ y
     if z_box is not None:
         g += z_box
-    return float(np.abs(g, out=g).max())
+    return float(_MAX(np.abs(g, out=g)))
 
 
 def available_solvers() -> list[str]:
@@ -463,14 +466,14 @@ class QpSolver:
         pr_rows = primal_residual(problem._replace(lower=None, upper=None), x) if rows else 0.0
         pr = max(box, pr_rows)
         dr = dual_residual(problem, x, z, y, z_box)
-        # (plain floats: cheaper than two numpy reductions on a dozen entries)
-        dual_scale = 1.0 + max(map(abs, problem.c.tolist()))
-        box_scale = 1.0 + max(map(abs, x.tolist())) if box == box else 1.0
+        # Both scales are >= 1: they are needed (plain floats, cheaper than numpy reductions on a
+        # dozen entries) only when a residual exceeds its unscaled tolerance.
+        p_tol, d_tol = self.primal_tol, self.dual_tol
+        dual_scale = 1.0 if dr <= d_tol else 1.0 + max(map(abs, problem.c.tolist()))
+        box_scale = 1.0 if box <= p_tol or box != box else 1.0 + max(map(abs, x.tolist()))
         # bounds: relative, like the solvers' own stopping rules (the point is projected below)
         if not (
-            box <= self.primal_tol * box_scale
-            and pr_rows <= self.primal_tol
-            and dr <= self.dual_tol * dual_scale
+            box <= p_tol * box_scale and pr_rows <= p_tol and dr <= d_tol * dual_scale
         ):  # also catches NaN
             self._fail(
                 problem,
@@ -479,7 +482,7 @@ class QpSolver:
                     "iterations": iters,
                     "primal_residual": pr,
                     "dual_residual": dr,
-                    "dual_scale": dual_scale,
+                    "dual_scale": 1.0 + max(map(abs, problem.c.tolist())),
                 },
             )
         x = np.array(x, dtype=float, copy=True)
