@@ -25,6 +25,7 @@ starts at zero (robot at rest) unless the caller sets ``WholeBodyController.prev
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,10 +66,13 @@ class FootRectangle:
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """Counter-clockwise convex hull (Andrew's monotone chain) of 2D points (k x 2)."""
-    pts = np.unique(np.asarray(points, dtype=float), axis=0)
-    if pts.shape[0] < 3:
-        raise WbcInputError(f"a support polygon needs >= 3 distinct points, got {pts.shape[0]}")
-    p = [tuple(v) for v in pts]  # sorted by x then y by np.unique
+    arr = np.asarray(points, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise WbcInputError(f"points must be a (k, 2) array [m], got shape {arr.shape}")
+    # distinct points sorted by x then y (np.unique's order; plain tuples: a few µs for 8 points)
+    p = sorted(set(map(tuple, arr.tolist())))
+    if len(p) < 3:
+        raise WbcInputError(f"a support polygon needs >= 3 distinct points, got {len(p)}")
 
     def cross(o: tuple, a: tuple, b: tuple) -> float:
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
@@ -88,11 +92,15 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
 
 def halfplanes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(A, b)``, ``A p <= b`` inside the CCW polygon ``vertices`` (k x 2); rows are unit normals."""
-    v = np.asarray(vertices, dtype=float)
-    e = np.roll(v, -1, axis=0) - v
-    n = np.column_stack([e[:, 1], -e[:, 0]])
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    return n, np.einsum("ij,ij->i", n, v)
+    v = np.asarray(vertices, dtype=float).tolist()  # (plain floats: a handful of edges)
+    normals, offsets = [], []
+    for (x0, y0), (x1, y1) in zip(v, v[1:] + v[:1], strict=True):  # edge i: vertex i -> i + 1
+        nx, ny = y1 - y0, x0 - x1
+        inv = 1.0 / math.hypot(nx, ny)
+        nx, ny = nx * inv, ny * inv
+        normals.append((nx, ny))
+        offsets.append(nx * x0 + ny * y0)
+    return np.array(normals), np.array(offsets)
 
 
 class ZmpConstraint:
@@ -161,17 +169,21 @@ class ZmpConstraint:
     def polygon(self, config: Configuration, support: str) -> np.ndarray:
         """CCW vertices (k x 2) of the support polygon in world xy [m]."""
         sides = ("left", "right") if support == "double" else (support,)
-        pts = []
-        for s in sides:
-            m = config.sole(s)
-            pts.append((self._corners[s] @ m.rotation.T + m.translation)[:, :2])
-        return convex_hull(np.vstack(pts))
+        pts = np.concatenate(
+            [
+                (self._corners[s] @ config.sole_rotation[s].T + config.sole_position[s])[:, :2]
+                for s in sides
+            ]
+        )
+        return convex_hull(pts)
 
     def omega_squared(self, config: Configuration, support: str) -> float:
         """ω² = g / z_c [1/s²], z_c the CoM height above the (mean) support sole."""
-        sides = ("left", "right") if support == "double" else (support,)
-        z_ground = float(np.mean([config.sole(s).translation[2] for s in sides]))
-        z_c = float(config.com[2]) - z_ground
+        if support == "double":
+            z_ground = 0.5 * (config.sole_position["left"][2] + config.sole_position["right"][2])
+        else:
+            z_ground = config.sole_position[support][2]
+        z_c = float(config.com[2] - z_ground)
         if z_c <= 0.0:
             raise WbcInputError(f"CoM height above the support must be in (0, inf) m, got {z_c}")
         return self.gravity / z_c
