@@ -166,3 +166,37 @@ def test_settings_and_names_are_validated() -> None:
     kw = OsqpSettings().as_osqp_kwargs()
     assert kw["eps_abs"] == kw["eps_rel"] == 1e-6
     assert kw.get("polishing", kw.get("polish")) is True
+
+
+def _soft_row_problem() -> QpProblem:
+    """min 1/2 (x0 - 5)² + 1/2 x1² + 1/2 σ² s.t. x0 - σ <= 1, -10 <= x <= 10, σ >= 0.
+
+    By hand (KKT): the row is active, x0 = 3, σ = 2, its multiplier 2 (x0 - 5 + 2 = 0, σ - 2 = 0).
+    """
+    return QpProblem(
+        np.eye(3),
+        np.array([-5.0, 0.0, 0.0]),
+        np.array([[1.0, 0.0, -1.0]]),
+        np.array([1.0]),
+        None,
+        None,
+        np.array([-10.0, -10.0, 0.0]),
+        np.array([10.0, 10.0, np.inf]),
+    )
+
+
+def test_soft_row_slack_is_raised_to_cover_an_unpolished_solution() -> None:
+    """A raw point whose slack is 3e-5 short of its row (beyond primal_tol 1e-5, stationarity within
+    dual_tol) is accepted with the slack raised to the KKT value, the other variables untouched."""
+    p = _soft_row_problem()
+    solver = QpSolver("osqp")
+    short = np.array([3.0, 0.0, 2.0 - 3e-5])
+    solver._backend = lambda *_: (short.copy(), True, "solved", 1, np.array([2.0]), None, np.zeros(3))
+    with pytest.raises(QpSolveError, match="residual check failed"):
+        solver.solve(p)  # without the slack declared, the row stays violated by 3e-5
+    res = solver.solve(p, [(2, np.array([0]))])
+    np.testing.assert_allclose(res.x, [3.0, 0.0, 2.0], rtol=0, atol=1e-12)
+    assert primal_residual(p, res.x) <= 1e-12
+    for name, native in SOLVERS:  # and the real solvers give the hand KKT point
+        x = QpSolver(name, native=native).solve(p, [(2, np.array([0]))]).x
+        np.testing.assert_allclose(x, [3.0, 0.0, 2.0], atol=1e-5)

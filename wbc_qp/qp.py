@@ -450,8 +450,11 @@ class QpSolver:
         cross a bound by a few 1e-6: it is projected onto the box ``lower <= x <= upper``, so the
         returned ``x`` meets every bound exactly (tolerance 0), and the rows of G and A are
         re-checked at the projected point. ``slack_rows`` lists the slack variables of soft
-        constraints as (variable index, its rows of G, each with coefficient -1 on it): after the
-        projection each slack is raised just enough to cover its rows again.
+        constraints as (variable index, its rows of G, each with coefficient -1 on it): a slack
+        only measures its rows' violation, so before the row check and again after the projection
+        each slack is raised just enough to cover its rows (an unpolished OSQP point left a 3 m
+        ZMP slack 36 µm short under a 300 N push; the stationarity check still judges the raw
+        solution).
         """
         self.n_solves += 1
         n = problem.c.shape[0]
@@ -462,10 +465,13 @@ class QpSolver:
             self._fail(problem, status, {"iterations": iters})
         lo, up, g_mat = problem.lower, problem.upper, problem.G
         box = _box_violation(lo, up, x)  # NaN for a non-finite x
+        dr = dual_residual(problem, x, z, y, z_box)
         rows = problem.A is not None or (g_mat is not None and g_mat.shape[0] > 0)
+        x = np.array(x, dtype=float, copy=True)
+        if slack_rows and g_mat is not None:
+            _cover_slacks(x, problem, slack_rows)
         pr_rows = primal_residual(problem._replace(lower=None, upper=None), x) if rows else 0.0
         pr = max(box, pr_rows)
-        dr = dual_residual(problem, x, z, y, z_box)
         # Both scales are >= 1: they are needed (plain floats, cheaper than numpy reductions on a
         # dozen entries) only when a residual exceeds its unscaled tolerance.
         p_tol, d_tol = self.primal_tol, self.dual_tol
@@ -485,20 +491,13 @@ class QpSolver:
                     "dual_scale": 1.0 + max(map(abs, problem.c.tolist())),
                 },
             )
-        x = np.array(x, dtype=float, copy=True)
         if box > 0.0:  # project onto the box, re-cover the soft rows, re-check the rest
             if lo is not None:
                 np.maximum(x, lo, out=x)
             if up is not None:
                 np.minimum(x, up, out=x)
             if slack_rows and g_mat is not None:
-                gx = g_mat @ x - problem.h
-                for var, idx in slack_rows:
-                    over = float(gx[idx].max())
-                    if over > 0.0:
-                        x[var] += over
-                        if up is not None and x[var] > up[var]:
-                            x[var] = up[var]
+                _cover_slacks(x, problem, slack_rows)
             if rows:
                 pr = primal_residual(problem, x)
                 if not pr <= self.primal_tol:
@@ -527,6 +526,18 @@ class QpSolver:
         raise QpSolveError(
             f"QP solver {self.name!r} failed: {status}", problem.copy(), self.name, status, details
         )
+
+
+def _cover_slacks(x: np.ndarray, p: QpProblem, slack_rows: Sequence[tuple[int, np.ndarray]]) -> None:
+    """Raise each slack ``x[var]`` (in place) just enough that its rows ``G x - σ <= h`` hold
+    (never above its upper bound)."""
+    gx = p.G @ x - p.h
+    for var, idx in slack_rows:
+        over = float(_MAX(gx[idx]))
+        if over > 0.0:
+            x[var] += over
+            if p.upper is not None and x[var] > p.upper[var]:
+                x[var] = p.upper[var]
 
 
 def _with_anchor(p: QpProblem) -> QpProblem:
