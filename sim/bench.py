@@ -26,9 +26,13 @@ __all__ = ["format_table", "run_bench", "run_scenario"]
 
 def run_scenario(scenario: Scenario) -> dict[str, Any]:
     """Run one scenario; its :meth:`~sim.walk.WalkReport.summary` plus the scenario's labels."""
+    from sim.push import PushSimulation
     from sim.walk import WalkSimulation
 
-    report = WalkSimulation(scenario.params).run()
+    if scenario.push is not None:
+        report = PushSimulation(scenario.params, scenario.push).run().report
+    else:
+        report = WalkSimulation(scenario.params).run()
     out = report.summary()
     out.update(scenario=scenario.name, description=scenario.description, thesis=scenario.thesis)
     return out
@@ -45,7 +49,12 @@ def run_bench(
 
     labels = ("scenario", "description", "thesis")
     runs = [
-        Run(s.params, labels=dict(zip(labels, (s.name, s.description, s.thesis), strict=True)), index=i)
+        Run(
+            s.params,
+            labels=dict(zip(labels, (s.name, s.description, s.thesis), strict=True)),
+            index=i,
+            push=s.push,
+        )
         for i, s in enumerate(rows)
     ]
     start = time.perf_counter()
@@ -74,6 +83,7 @@ def format_table(results: list[dict[str, Any]]) -> str:
     for r in results:
         p = r["parameters"]
         ctrl = p["controller"] + (f"/{p['qp_solver']}" if p["controller"] == "qp" else "")
+        ctrl += "+zmp" if p.get("zmp_constraint") else ""
         if r["fell"]:
             fell = f"yes, {r['fall_time']:.2f} s ({r['fall_cause'].split(':')[0]})"
         else:

@@ -20,7 +20,13 @@ the measured x_u, so it needs, and mostly rides, reach bounds); ``sensor_noise``
 Gaussian force-torque noise; ``long_walk`` 200 steps at the thesis gait; ``fast_walk`` 200 steps
 at T = 0.7 s; ``tall_walk`` with the CoM 8 cm higher, knees near straight, where the
 pseudo-inverse meets the singularity and the damped, joint-limited QP does not; ``turning`` at
-10°/step (beyond the thesis, its future work), 36 steps: a full circle (quick: 9 steps, 90°).
+10°/step (beyond the thesis, its future work), 36 steps: a full circle (quick: 9 steps, 90°);
+``zmp_push``: the QP with and without the soft LIPM-ZMP support constraint (thesis 6.2,
+``zmp_constraint``) under one 200 N push toward -y (0.1 s, mid single support of step 3, on the
+right foot): without it the measured ZMP leaves the support and the walk falls in step 3, with it
+the walk finishes. (Issue 10's search, 6-step walks, pushes at step 3 mid single support: of 12
+pushes of 100-300 N along ±x, ±y this is the one whose outcome the constraint changes; up to
+150 N both stand, at 300 N both fall.)
 
 ``--quick`` shortens every scenario (see :func:`scenarios`) so that the table runs in minutes.
 """
@@ -31,18 +37,21 @@ import math
 from dataclasses import replace
 from typing import NamedTuple
 
+from sim.push import Push
 from sim.walk import WalkParameters
 
 __all__ = ["Scenario", "scenarios"]
 
 
 class Scenario(NamedTuple):
-    """One benchmark row: a name, a one-line description, the thesis' outcome, the parameters."""
+    """One benchmark row: a name, a one-line description, the thesis' outcome, the parameters
+    and an optional push on the base."""
 
     name: str
     description: str
     thesis: str
     params: WalkParameters
+    push: Push | None = None
 
 
 #: The thesis' own controller on this model: the corrected stabilizer (4.10) without this
@@ -50,7 +59,8 @@ class Scenario(NamedTuple):
 #: table A.1's I gain of 1 is negligible next to P = 3000, so the thesis' servos were P(D) too).
 THESIS = {"com_damping": 0.0, "load_feedforward": "none"}
 
-#: (name, description, thesis outcome, steps, quick steps, parameter overrides, controllers)
+#: (name, description, thesis outcome, steps, quick steps, parameter overrides, controllers);
+#: a controller "qp+zmp" is the QP with the soft ZMP support constraint (``zmp_constraint``).
 _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]], ...] = (
     (
         "no_stabilizer",
@@ -147,7 +157,19 @@ _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]]
         {"turn_per_step": math.radians(10.0)},
         ("pinv", "qp"),
     ),
+    (
+        "zmp_push",
+        "defaults, 200 N push toward -y for 0.1 s in step 3",
+        "-",
+        6,
+        6,
+        {},
+        ("qp", "qp+zmp"),
+    ),
 )
+
+#: The push of a scenario (by name), 1-based step, at a fraction of its single support.
+_PUSHES: dict[str, Push] = {"zmp_push": Push(200.0, "-y", 0.1, 3, 0.5)}
 
 
 def _turn_text(turn: float, steps: int) -> str:
@@ -172,6 +194,7 @@ def scenarios(quick: bool = False, base: WalkParameters | None = None) -> list[S
         turn = overrides.get("turn_per_step")
         text = f"{desc} {_turn_text(float(turn), n)}" if isinstance(turn, float) else desc
         for ctrl in controllers:
-            params = replace(base, steps=n, controller=ctrl, **overrides)
-            rows.append(Scenario(name, text, thesis, params))
+            zmp = {"zmp_constraint": True} if ctrl == "qp+zmp" else {}
+            params = replace(base, steps=n, controller=ctrl.split("+")[0], **overrides, **zmp)
+            rows.append(Scenario(name, text, thesis, params, _PUSHES.get(name)))
     return rows

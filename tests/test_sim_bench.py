@@ -73,3 +73,16 @@ def test_bench_cli_writes_json(tmp_path: object, monkeypatch: pytest.MonkeyPatch
     r = d["results"][0]
     assert r["steps_requested"] == 1 and r["steps_completed"] == 1 and r["fell"] is False
     assert d["table"].splitlines()[2].startswith("| one step | pinv | 1 / 1 |")
+
+
+def test_zmp_push_rows_compare_the_qp_with_and_without_the_zmp_constraint() -> None:
+    rows = [s for s in scenarios(quick=True) if s.name == "zmp_push"]
+    assert [(s.params.controller, s.params.zmp_constraint) for s in rows] == [
+        ("qp", False),
+        ("qp", True),
+    ]
+    for s in rows:  # the same push on the same walk, otherwise the defaults
+        assert s.push is not None and (s.push.force, s.push.direction, s.push.step) == (200.0, "-y", 3)
+        assert s.push.step <= s.params.steps
+        assert replace(s.params, zmp_constraint=False) == rows[0].params
+    assert all(s.push is None for s in scenarios() if s.name != "zmp_push")
