@@ -73,6 +73,7 @@ class StanceKinematics:
     def __init__(self, config: Configuration) -> None:
         self.config = config
         self._select = _selection()
+        self._select_flat = self._select.reshape(-1)  # a view: writes go into _select
 
     def compute(self, base_side: str) -> StanceJacobians:
         """Stance-fixed Jacobians at the configuration's last :meth:`Configuration.update`."""
@@ -87,17 +88,14 @@ class StanceKinematics:
         bx, by, bz = sx - fx, sy - fy, sz - fz  # p_s - p_f
         # The four row blocks as one product L X, X = [J_q,c; J_q,f (6); J_q,s (6)] (15 x 12): one
         # numpy call instead of one per block (their cost dominates at this size).
-        sel = self._select
-        sel[0:6, 6:9] = (
-            (0.0, -az, ay),
-            (az, 0.0, -ax),
-            (-ay, ax, 0.0),
-            (0.0, -bz, by),
-            (bz, 0.0, -bx),
-            (-by, bx, 0.0),
-        )
-        out = sel @ np.concatenate((cfg.com_jacobian[:, 6:], j_f[:, 6:], j_s[:, 6:]))
+        # the 12 off-diagonal entries of the two skew blocks [c - p_f]x, [p_s - p_f]x (L[0:6, 6:9])
+        self._select_flat[_LEVER_INDEX] = (-az, ay, az, -ax, -ay, ax, -bz, by, bz, -bx, -by, bx)
+        out = self._select @ np.concatenate((cfg.com_jacobian[:, 6:], j_f[:, 6:], j_s[:, 6:]))
         return StanceJacobians(base_side, out[0:3], out[3:9], out[9:12], out)
+
+
+#: Flat indices into L (12 x 15) of the skew entries (row-major: (0,7) (0,8) (1,6) (1,8) ...).
+_LEVER_INDEX = np.array([r * 15 + c for r in range(6) for c in range(6, 9) if c - 6 != r % 3])
 
 
 def _selection() -> np.ndarray:

@@ -132,8 +132,21 @@ class JointLimits:
         if velocity_mode not in VELOCITY_MODES:
             raise WbcInputError(f"velocity_mode must be one of {VELOCITY_MODES}, got {velocity_mode!r}")
         self._stacked = np.stack([lo + m, hi - m])
+        self._half: dict[float, np.ndarray] = {}
         self.velocity = vel
         self.velocity_mode = velocity_mode
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Velocity limits v_max (n,) [rad/s] (read-only: assign a new array to change them)."""
+        return self._velocity
+
+    @velocity.setter
+    def velocity(self, value: np.ndarray) -> None:
+        vel = np.array(value, dtype=float)  # own copy, read-only: the cache below stays valid
+        vel.setflags(write=False)
+        self._velocity = vel
+        self._half = {}
 
     @property
     def lower(self) -> np.ndarray:
@@ -161,7 +174,7 @@ class JointLimits:
             self._stacked,
             self.velocity * f,
             self.velocity_mode,
-        )
+        )  # (the velocity setter starts an empty cache)
         return out
 
     def reference_interval(
@@ -210,10 +223,15 @@ class JointLimits:
             return Bounds(lo, hi)
         # reference_interval on the stacked (lower; upper) rows: one call per operation for both
         if self.velocity_mode == "increment":
-            anchor, half = q, self.velocity * gain_time
+            anchor, step = q, gain_time
         else:
             anchor = q if previous_reference is None else previous_reference
-            half = self.velocity * control_period
+            step = control_period
+        half = self._half.get(step)
+        if half is None:  # v_max * step, kept per step length (a tick reuses the last one)
+            if len(self._half) > 8:
+                self._half.clear()
+            half = self._half[step] = self.velocity * step
         both = np.maximum(self._stacked, anchor - half)
         np.minimum(both, anchor + half, out=both)
         both -= q

@@ -385,8 +385,11 @@ class QpSolver:
             lower[n : n + m_g] = -_OSQP_INF
             buf = self._daqp_buffers[key] = (np.empty((m, n)), np.empty(n + m), lower, sense)
         a_tot, upper, lower, sense = buf
-        upper[:n] = _OSQP_INF if p.upper is None else p.upper
-        lower[:n] = -_OSQP_INF if p.lower is None else p.lower
+        if m == 0 and p.upper is not None and p.lower is not None:  # the box alone: as given
+            upper, lower = p.upper, p.lower
+        else:
+            upper[:n] = _OSQP_INF if p.upper is None else p.upper
+            lower[:n] = -_OSQP_INF if p.lower is None else p.lower
         if m_g:
             a_tot[:m_g] = p.G
             np.minimum(p.h, _OSQP_INF, out=upper[n : n + m_g])
