@@ -405,7 +405,8 @@ class QpSolver:
         x, _, exitflag, info = daqp.solve(p.H, p.c, a_tot, upper, lower, sense, dual_start=dual)
         found = exitflag > 0
         lam = info["lam"]
-        self._last_dual = lam if found else None
+        # warm start only from an active set: a dual start of zeros costs ~1 µs and saves nothing
+        self._last_dual = lam if found and lam.any() else None
         z = lam[n : n + m_g] if m_g else None
         y = lam[n + m_g :] if m_a else None
         status = "solved" if exitflag == 1 else f"exitflag {exitflag}"
