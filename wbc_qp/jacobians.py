@@ -74,6 +74,8 @@ class StanceKinematics:
         self.config = config
         self._select = _selection()
         self._select_flat = self._select.reshape(-1)  # a view: writes go into _select
+        self._x = np.empty((15, config.model.nv))  # [J_c; J_f; J_s] (world-aligned, all columns)
+        self._x_joints = self._x[:, 6:]
 
     def compute(self, base_side: str) -> StanceJacobians:
         """Stance-fixed Jacobians at the configuration's last :meth:`Configuration.update`."""
@@ -90,7 +92,11 @@ class StanceKinematics:
         # numpy call instead of one per block (their cost dominates at this size).
         # the 12 off-diagonal entries of the two skew blocks [c - p_f]x, [p_s - p_f]x (L[0:6, 6:9])
         self._select_flat[_LEVER_INDEX] = (-az, ay, az, -ax, -ay, ax, -bz, by, bz, -bx, -by, bx)
-        out = self._select @ np.concatenate((cfg.com_jacobian[:, 6:], j_f[:, 6:], j_s[:, 6:]))
+        x = self._x  # X with the base columns; L multiplies its joint columns (a view)
+        x[0:3] = cfg.com_jacobian
+        x[3:9] = j_f
+        x[9:15] = j_s
+        out = self._select @ self._x_joints
         return StanceJacobians(base_side, out[0:3], out[3:9], out[9:12], out)
 
 

@@ -334,6 +334,9 @@ class TorsoStackTask(StackTask):
         self.name = name
         self.task = OrientationTask(gain, name=name)
         self._k = _diagonal_or_none(self.task.gain)
+        # isotropic K = k I: R_ref (-k log3(R_ref^T R)) = -k log3(R R_ref^T) (one product fewer)
+        k = self._k
+        self._k_iso = float(k[0]) if k is not None and k[0] == k[1] == k[2] else None
         self.weight = as_weight_vector(f"{name}.weight", weight, 3)
         self.priority = _check_priority(priority)
 
@@ -349,6 +352,13 @@ class TorsoStackTask(StackTask):
 
     def fill_velocity(self, ctx: TickContext, velocity: np.ndarray) -> None:
         """The velocity rows of :meth:`fill` alone."""
+        if self._k_iso is not None:
+            np.multiply(
+                pin.log3(ctx.config.base_rotation @ ctx.targets.torso_rotation.T),
+                self._k_iso,
+                out=velocity,
+            )
+            return
         velocity[:] = _angular_command(
             ctx.config.base_rotation, ctx.targets.torso_rotation, self._k, self.task
         )
