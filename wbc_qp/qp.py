@@ -227,25 +227,34 @@ class _OsqpWorkspace:
         self.settings = settings
         self.solver: osqp.OSQP | None = None
         self._ext: Any = None
+        self._views()
+
+    def _views(self) -> None:
+        """Views of the data vectors written by :meth:`_fill` (made once, not per tick)."""
+        n = self.n
+        self._px_head = self._px[:-1]
+        self._ax_mat = self._ax[:-1].reshape(n, 1 + self.m_g + self.m_a)
+        self._q_head, self._l_head, self._u_head = self._q[:n], self._l[:n], self._u[:n]
 
     def _fill(self, p: QpProblem) -> None:
         n, m_g, m_a = self.n, self.m_g, self.m_a
-        np.take(p.H, self._p_flat, out=self._px[:-1])
-        ax = self._ax[:-1].reshape(n, 1 + m_g + m_a)
-        if m_g:
-            ax[:, 1 : 1 + m_g] = p.G.T
-        if m_a:
-            ax[:, 1 + m_g :] = p.A.T
-        self._q[:n] = p.c
+        np.take(p.H, self._p_flat, out=self._px_head)
+        if m_g or m_a:
+            ax = self._ax_mat
+            if m_g:
+                ax[:, 1 : 1 + m_g] = p.G.T
+            if m_a:
+                ax[:, 1 + m_g :] = p.A.T
+        self._q_head[:] = p.c
         lo, up = self._l, self._u
         if p.lower is None:
             lo[:n] = -_OSQP_INF
         else:
-            np.maximum(p.lower, -_OSQP_INF, out=lo[:n])
+            np.maximum(p.lower, -_OSQP_INF, out=self._l_head)
         if p.upper is None:
             up[:n] = _OSQP_INF
         else:
-            np.minimum(p.upper, _OSQP_INF, out=up[:n])
+            np.minimum(p.upper, _OSQP_INF, out=self._u_head)
         if m_g:
             lo[n : n + m_g] = -_OSQP_INF
             up[n : n + m_g] = np.minimum(p.h, _OSQP_INF)
