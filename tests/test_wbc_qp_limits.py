@@ -129,3 +129,17 @@ def test_drive_speed_limits_bad_input(effort: list, damping: list, match: str) -
 
     with pytest.raises(WbcInputError, match=match):
         drive_speed_limits(np.array(effort), np.array(damping))
+
+
+def test_velocity_limits_are_read_only_and_reassignment_takes_effect() -> None:
+    """The cached v_max dt follows an assigned velocity vector; in-place edits are refused."""
+    lim = JointLimits(LO, HI, VEL)
+    q = 0.5 * (LO + HI)
+    b1 = lim.bounds(q, GAIN_TIME, DT, q)
+    np.testing.assert_allclose(b1.upper * GAIN_TIME, VEL * DT, rtol=1e-12)  # mid-range: the rate
+    with pytest.raises(ValueError, match="read-only"):
+        lim.velocity[0] = 1.0
+    lim.velocity = 2.0 * VEL
+    b2 = lim.bounds(q, GAIN_TIME, DT, q)
+    np.testing.assert_allclose(b2.upper * GAIN_TIME, 2.0 * VEL * DT, rtol=1e-12)
+    assert VEL.flags.writeable  # the caller's array is not frozen
