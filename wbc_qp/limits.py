@@ -26,7 +26,9 @@ joint's viscous damping b cannot turn faster than τ_max / b in steady state
 (:func:`drive_speed_limits`; 4.27-13.8 rad/s for the bundled legs, e.g. the pinv walk's hip yaw
 peaks at 4.27 = 42.7 N m / 10 N m s/rad). The simulated walk enforces that bound of the plant
 (``sim.walk.walking_robot``); a controller of the real robot passes its rated limits, with which
-those gaits cannot be walked.
+those gaits cannot be walked. The rated limits had also been regularising near-singular postures:
+with the drive bounds the walk with the CoM 8 cm higher (knees near straight) fell in step 4 at the
+walk's former QP damping μ = 0.01 and walks at μ = 0.1 (WalkingParameters.qp_damping).
 
 Feasible by construction (pink#206): the position interval is clipped into the interval the velocity
 limit allows around its anchor (q_ref,prev or q). Where they overlap this is their intersection;

@@ -149,7 +149,7 @@ class WalkingParameters:
     k_zx: float = 5.0
     k_zy: float = 10.0
     zmp_constraint: bool = False
-    qp_damping: float = 1e-2
+    qp_damping: float = 0.1
     com_damping: float = 20.0
     com_height_offset: float = 0.0
     load_feedforward: str = "lipm"
