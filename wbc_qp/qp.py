@@ -142,10 +142,13 @@ def primal_residual(p: QpProblem, x: np.ndarray) -> float:
     return r
 
 
+_MAX = np.maximum.reduce  # (the ufunc's own reduce: ndarray.max adds a Python-level wrapper)
+
+
 def _box_violation(lower: np.ndarray | None, upper: np.ndarray | None, x: np.ndarray) -> float:
     """Max violation of ``lower <= x <= upper`` (NaN for a non-finite x)."""
-    if lower is not None and upper is not None:  # (both: the controller's case, one reduction)
-        r = float(np.maximum(lower - x, x - upper).max())
+    if lower is not None and upper is not None:  # (both: the controller's case)
+        r = float(_MAX(np.maximum(lower - x, x - upper)))
         if not math.isfinite(r):  # NaN or inf in x (or a NaN bound) makes r NaN or inf
             return float("nan")
         return max(r, 0.0)
@@ -172,7 +175,7 @@ def dual_residual(
         g += p.A.T @ y
     if z_box is not None:
         g += z_box
-    return float(np.abs(g, out=g).max())
+    return float(_MAX(np.abs(g, out=g)))
 
 
 def available_solvers() -> list[str]:
@@ -224,25 +227,34 @@ class _OsqpWorkspace:
         self.settings = settings
         self.solver: osqp.OSQP | None = None
         self._ext: Any = None
+        self._views()
+
+    def _views(self) -> None:
+        """Views of the data vectors written by :meth:`_fill` (made once, not per tick)."""
+        n = self.n
+        self._px_head = self._px[:-1]
+        self._ax_mat = self._ax[:-1].reshape(n, 1 + self.m_g + self.m_a)
+        self._q_head, self._l_head, self._u_head = self._q[:n], self._l[:n], self._u[:n]
 
     def _fill(self, p: QpProblem) -> None:
         n, m_g, m_a = self.n, self.m_g, self.m_a
-        np.take(p.H, self._p_flat, out=self._px[:-1])
-        ax = self._ax[:-1].reshape(n, 1 + m_g + m_a)
-        if m_g:
-            ax[:, 1 : 1 + m_g] = p.G.T
-        if m_a:
-            ax[:, 1 + m_g :] = p.A.T
-        self._q[:n] = p.c
+        np.take(p.H, self._p_flat, out=self._px_head)
+        if m_g or m_a:
+            ax = self._ax_mat
+            if m_g:
+                ax[:, 1 : 1 + m_g] = p.G.T
+            if m_a:
+                ax[:, 1 + m_g :] = p.A.T
+        self._q_head[:] = p.c
         lo, up = self._l, self._u
         if p.lower is None:
             lo[:n] = -_OSQP_INF
         else:
-            np.maximum(p.lower, -_OSQP_INF, out=lo[:n])
+            np.maximum(p.lower, -_OSQP_INF, out=self._l_head)
         if p.upper is None:
             up[:n] = _OSQP_INF
         else:
-            np.minimum(p.upper, _OSQP_INF, out=up[:n])
+            np.minimum(p.upper, _OSQP_INF, out=self._u_head)
         if m_g:
             lo[n : n + m_g] = -_OSQP_INF
             up[n : n + m_g] = np.minimum(p.h, _OSQP_INF)
@@ -382,8 +394,11 @@ class QpSolver:
             lower[n : n + m_g] = -_OSQP_INF
             buf = self._daqp_buffers[key] = (np.empty((m, n)), np.empty(n + m), lower, sense)
         a_tot, upper, lower, sense = buf
-        upper[:n] = _OSQP_INF if p.upper is None else p.upper
-        lower[:n] = -_OSQP_INF if p.lower is None else p.lower
+        if m == 0 and p.upper is not None and p.lower is not None:  # the box alone: as given
+            upper, lower = p.upper, p.lower
+        else:
+            upper[:n] = _OSQP_INF if p.upper is None else p.upper
+            lower[:n] = -_OSQP_INF if p.lower is None else p.lower
         if m_g:
             a_tot[:m_g] = p.G
             np.minimum(p.h, _OSQP_INF, out=upper[n : n + m_g])
@@ -399,7 +414,8 @@ class QpSolver:
         x, _, exitflag, info = daqp.solve(p.H, p.c, a_tot, upper, lower, sense, dual_start=dual)
         found = exitflag > 0
         lam = info["lam"]
-        self._last_dual = lam if found else None
+        # warm start only from an active set: a dual start of zeros costs ~1 µs and saves nothing
+        self._last_dual = lam if found and lam.any() else None
         z = lam[n : n + m_g] if m_g else None
         y = lam[n + m_g :] if m_a else None
         status = "solved" if exitflag == 1 else f"exitflag {exitflag}"
@@ -447,8 +463,11 @@ class QpSolver:
         cross a bound by a few 1e-6: it is projected onto the box ``lower <= x <= upper``, so the
         returned ``x`` meets every bound exactly (tolerance 0), and the rows of G and A are
         re-checked at the projected point. ``slack_rows`` lists the slack variables of soft
-        constraints as (variable index, its rows of G, each with coefficient -1 on it): after the
-        projection each slack is raised just enough to cover its rows again.
+        constraints as (variable index, its rows of G, each with coefficient -1 on it): a slack
+        only measures its rows' violation, so before the row check and again after the projection
+        each slack is raised just enough to cover its rows (an unpolished OSQP point left a 3 m
+        ZMP slack 36 µm short under a 300 N push; the stationarity check still judges the raw
+        solution).
         """
         self.n_solves += 1
         n = problem.c.shape[0]
@@ -459,18 +478,21 @@ class QpSolver:
             self._fail(problem, status, {"iterations": iters})
         lo, up, g_mat = problem.lower, problem.upper, problem.G
         box = _box_violation(lo, up, x)  # NaN for a non-finite x
+        dr = dual_residual(problem, x, z, y, z_box)
         rows = problem.A is not None or (g_mat is not None and g_mat.shape[0] > 0)
+        x = np.array(x, dtype=float, copy=True)
+        if slack_rows and g_mat is not None:
+            _cover_slacks(x, problem, slack_rows)
         pr_rows = primal_residual(problem._replace(lower=None, upper=None), x) if rows else 0.0
         pr = max(box, pr_rows)
-        dr = dual_residual(problem, x, z, y, z_box)
-        # (plain floats: cheaper than two numpy reductions on a dozen entries)
-        dual_scale = 1.0 + max(map(abs, problem.c.tolist()))
-        box_scale = 1.0 + max(map(abs, x.tolist())) if box == box else 1.0
+        # Both scales are >= 1: they are needed (plain floats, cheaper than numpy reductions on a
+        # dozen entries) only when a residual exceeds its unscaled tolerance.
+        p_tol, d_tol = self.primal_tol, self.dual_tol
+        dual_scale = 1.0 if dr <= d_tol else 1.0 + max(map(abs, problem.c.tolist()))
+        box_scale = 1.0 if box <= p_tol or box != box else 1.0 + max(map(abs, x.tolist()))
         # bounds: relative, like the solvers' own stopping rules (the point is projected below)
         if not (
-            box <= self.primal_tol * box_scale
-            and pr_rows <= self.primal_tol
-            and dr <= self.dual_tol * dual_scale
+            box <= p_tol * box_scale and pr_rows <= p_tol and dr <= d_tol * dual_scale
         ):  # also catches NaN
             self._fail(
                 problem,
@@ -479,23 +501,16 @@ class QpSolver:
                     "iterations": iters,
                     "primal_residual": pr,
                     "dual_residual": dr,
-                    "dual_scale": dual_scale,
+                    "dual_scale": 1.0 + max(map(abs, problem.c.tolist())),
                 },
             )
-        x = np.array(x, dtype=float, copy=True)
         if box > 0.0:  # project onto the box, re-cover the soft rows, re-check the rest
             if lo is not None:
                 np.maximum(x, lo, out=x)
             if up is not None:
                 np.minimum(x, up, out=x)
             if slack_rows and g_mat is not None:
-                gx = g_mat @ x - problem.h
-                for var, idx in slack_rows:
-                    over = float(gx[idx].max())
-                    if over > 0.0:
-                        x[var] += over
-                        if up is not None and x[var] > up[var]:
-                            x[var] = up[var]
+                _cover_slacks(x, problem, slack_rows)
             if rows:
                 pr = primal_residual(problem, x)
                 if not pr <= self.primal_tol:
@@ -524,6 +539,18 @@ class QpSolver:
         raise QpSolveError(
             f"QP solver {self.name!r} failed: {status}", problem.copy(), self.name, status, details
         )
+
+
+def _cover_slacks(x: np.ndarray, p: QpProblem, slack_rows: Sequence[tuple[int, np.ndarray]]) -> None:
+    """Raise each slack ``x[var]`` (in place) just enough that its rows ``G x - σ <= h`` hold
+    (never above its upper bound)."""
+    gx = p.G @ x - p.h
+    for var, idx in slack_rows:
+        over = float(_MAX(gx[idx]))
+        if over > 0.0:
+            x[var] += over
+            if p.upper is not None and x[var] > p.upper[var]:
+                x[var] = p.upper[var]
 
 
 def _with_anchor(p: QpProblem) -> QpProblem:
