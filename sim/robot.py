@@ -12,6 +12,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -109,3 +110,13 @@ def velocity_limit_vector(model: pin.Model, path: Path | None = None) -> np.ndar
     limits = velocity_limits(path)
     names = [model.names[j] for j in range(2, model.njoints)]
     return np.array([limits[n] for n in names])
+
+
+def legs_frames() -> dict[str, Any]:
+    """The bundled legs' frames as keywords of :class:`wbc_qp.WholeBodyController` and
+    :class:`wbc_qp.Configuration`: ``sole_frames`` and ``base_frame`` of its description
+    (``sim/robots/legs.toml``), for the Pinocchio model of :func:`load_pinocchio`."""
+    from sim.robots import get_robot
+
+    desc = get_robot("legs")
+    return {"sole_frames": dict(desc.pin_sole_frames), "base_frame": desc.base_frame}

@@ -19,10 +19,8 @@ OWN_FILES = {"sim/robots/legs.toml", "sim/models/legs.xml", "sim/model_data.py",
 #: ``base`` (the bundled base body) is too common a word (a spec's base table, the base foot) to
 #: grep; the base frame reaches the plant and the controller from the description.
 CONVENTIONS = {"floor", "root", "imu", "base"}
-#: Known exception, with its reason: the default sole frame names of ``wbc_qp``'s Configuration
-#: (the bundled robot's, kept so that existing callers need not pass them; a walk passes its
-#: description's).
-KNOWN = {("wbc_qp/configuration.py", "left_sole")}
+#: Known exceptions, with their reasons: none (wbc_qp takes every frame name from its caller).
+KNOWN: set[tuple[str, str]] = set()
 
 
 def bundled_names() -> set[str]:

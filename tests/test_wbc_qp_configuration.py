@@ -7,9 +7,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.robot import load_mujoco, load_pinocchio
+from sim.robot import legs_frames, load_mujoco, load_pinocchio, velocity_limit_vector
 from sim.state import StateMap
-from wbc_qp import Configuration, WbcInputError, other_side, parse_support, stance_fixed_configuration
+from wbc_qp import (
+    Configuration,
+    WbcInputError,
+    WholeBodyController,
+    other_side,
+    parse_support,
+    stance_fixed_configuration,
+)
 
 MODEL = load_pinocchio()
 MJ = load_mujoco()
@@ -17,7 +24,7 @@ Q_HOME = StateMap(MJ, MODEL).q_to_pinocchio(MJ.key("home").qpos)
 
 
 def test_home_kinematics_match_mujoco() -> None:
-    cfg = Configuration(MODEL, q=Q_HOME)
+    cfg = Configuration(MODEL, q=Q_HOME, **legs_frames())
     d = mujoco.MjData(MJ)
     d.qpos[:] = MJ.key("home").qpos
     mujoco.mj_forward(MJ, d)
@@ -49,7 +56,7 @@ def test_stance_fixed_configuration_holds_the_sole(side: str) -> None:
 
 
 def test_bad_inputs_raise_typed_errors() -> None:
-    cfg = Configuration(MODEL, q=Q_HOME)
+    cfg = Configuration(MODEL, q=Q_HOME, **legs_frames())
     with pytest.raises(WbcInputError, match=r"q must have shape \(19,\)"):
         cfg.update(Q_HOME[:18])
     bad = Q_HOME.copy()
@@ -65,4 +72,10 @@ def test_bad_inputs_raise_typed_errors() -> None:
     with pytest.raises(WbcInputError, match="side must be"):
         other_side("middle")
     with pytest.raises(WbcInputError, match="sole_frames"):
-        Configuration(MODEL, sole_frames={"left": "left_sole", "right": "nope"})
+        Configuration(MODEL, sole_frames={"left": "left_sole", "right": "nope"}, base_frame="base")
+    with pytest.raises(WbcInputError, match="sole_frames must map 'left' and 'right'"):
+        Configuration(MODEL, None, "base")  # type: ignore[arg-type]
+    with pytest.raises(WbcInputError, match="base_frame must be a frame name"):
+        Configuration(MODEL, {"left": "left_sole", "right": "right_sole"}, None)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="sole_frames"):
+        WholeBodyController(MODEL, velocity_limit_vector(MODEL))  # type: ignore[call-arg]

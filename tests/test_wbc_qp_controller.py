@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.robot import load_mujoco, load_pinocchio, velocity_limit_vector
+from sim.robot import legs_frames, load_mujoco, load_pinocchio, velocity_limit_vector
 from sim.state import StateMap
 from wbc_qp import (
     FootRectangle,
@@ -46,10 +46,15 @@ def test_qp_equals_pseudo_inverse_without_active_limits(support: str, solver: st
         q = Q_HOME.copy()
         q[7:] += rng.uniform(-0.05, 0.05, 12)
         exact = WholeBodyController(
-            MODEL, VEL, WbcParameters(damping=0.0, solver=solver, velocity_mode="increment")
+            MODEL,
+            VEL,
+            WbcParameters(damping=0.0, solver=solver, velocity_mode="increment"),
+            **legs_frames(),
         )
-        damped = WholeBodyController(MODEL, VEL, WbcParameters(solver=solver, velocity_mode="increment"))
-        pinv = WholeBodyController(MODEL, VEL, method="pinv")
+        damped = WholeBodyController(
+            MODEL, VEL, WbcParameters(solver=solver, velocity_mode="increment"), **legs_frames()
+        )
+        pinv = WholeBodyController(MODEL, VEL, method="pinv", **legs_frames())
         pinv.config.update(q)
         t = perturbed_targets(pinv, rng, 2e-3)
         ref = pinv.step(q, support, t)
@@ -70,7 +75,7 @@ def test_qp_equals_pseudo_inverse_without_active_limits(support: str, solver: st
 
 
 def test_output_is_4_12() -> None:
-    wbc = WholeBodyController(MODEL, VEL)
+    wbc = WholeBodyController(MODEL, VEL, **legs_frames())
     wbc.config.update(Q_HOME)
     t = perturbed_targets(wbc, np.random.default_rng(1), 1e-3)
     out = wbc.step(Q_HOME, "left", t)
@@ -85,7 +90,7 @@ def squat(method: str, support: str, ticks: int = 2000) -> dict[str, np.ndarray]
     Joints integrate q_ref (δt = dt = 1 ms); the left sole stays fixed (stance-fixed kinematics).
     """
     params = WbcParameters(gain_time=DT, control_period=DT)
-    wbc = WholeBodyController(MODEL, VEL, params, method=method)
+    wbc = WholeBodyController(MODEL, VEL, params, method=method, **legs_frames())
     wbc.config.update(Q_HOME)
     t = WbcTargets.hold(wbc.config)
     c0 = t.com_position.copy()
@@ -132,7 +137,7 @@ def test_driven_into_the_knee_limit(method: str) -> None:
     """
     scale = 0.5
     params = WbcParameters(gain_time=DT, control_period=DT, velocity_limit_scale=scale)
-    wbc = WholeBodyController(MODEL, VEL, params, method=method)
+    wbc = WholeBodyController(MODEL, VEL, params, method=method, **legs_frames())
     wbc.config.update(Q_HOME)
     t = WbcTargets.hold(wbc.config)
     t.com_position = t.com_position + np.array([0.0, 0.0, 0.2])
@@ -164,20 +169,20 @@ def test_qp_failure_falls_back_and_is_counted() -> None:
     # a ZMP margin wider than the feet leaves an empty support polygon: the QP is infeasible
     feet = {s: FootRectangle(-0.08, 0.13, -0.07, 0.07) for s in ("left", "right")}
     zc = ZmpConstraint(feet, margin=1.0)
-    wbc = WholeBodyController(MODEL, VEL, zmp_constraint=zc)
+    wbc = WholeBodyController(MODEL, VEL, zmp_constraint=zc, **legs_frames())
     wbc.config.update(Q_HOME)
     t = WbcTargets.hold(wbc.config)
     out = wbc.step(Q_HOME, "left", t)
     assert out.method == "pinv(fallback)" and wbc.stats.fallbacks == 1 and wbc.stats.qp_failures == 1
     assert np.isfinite(out.q_ref).all()
-    strict = WholeBodyController(MODEL, VEL, zmp_constraint=zc, fallback="raise")
+    strict = WholeBodyController(MODEL, VEL, zmp_constraint=zc, fallback="raise", **legs_frames())
     with pytest.raises(QpSolveError) as info:
         strict.step(Q_HOME, "left", t)
     assert info.value.problem.G is not None and strict.stats.qp_failures == 1
 
 
 def test_bad_inputs_raise_typed_errors() -> None:
-    wbc = WholeBodyController(MODEL, VEL)
+    wbc = WholeBodyController(MODEL, VEL, **legs_frames())
     wbc.config.update(Q_HOME)
     t = WbcTargets.hold(wbc.config)
     with pytest.raises(WbcInputError, match="support"):
@@ -191,9 +196,9 @@ def test_bad_inputs_raise_typed_errors() -> None:
     with pytest.raises(WbcInputError, match="gain_time must be < 2 / max gain"):
         WbcParameters(gain_time=0.015)
     with pytest.raises(WbcInputError, match="method"):
-        WholeBodyController(MODEL, VEL, method="ik")
+        WholeBodyController(MODEL, VEL, method="ik", **legs_frames())
     with pytest.raises(WbcInputError, match=r"velocity_limits must have shape \(12,\)"):
-        WholeBodyController(MODEL, VEL[:6])
+        WholeBodyController(MODEL, VEL[:6], **legs_frames())
     t.com_position[0] = np.nan  # in-place edits bypass assignment checks but not the tick's check
     with pytest.raises(WbcInputError, match="targets must be finite"):
         wbc.step(Q_HOME, "left", t)
@@ -205,8 +210,10 @@ def test_per_call_double_support_base_equals_parameter(method: str) -> None:
     rng = np.random.default_rng(5)
     q = Q_HOME.copy()
     q[7:] += rng.uniform(-0.03, 0.03, 12)
-    by_param = WholeBodyController(MODEL, VEL, WbcParameters(double_support_base="right"), method=method)
-    per_call = WholeBodyController(MODEL, VEL, WbcParameters(), method=method)
+    by_param = WholeBodyController(
+        MODEL, VEL, WbcParameters(double_support_base="right"), method=method, **legs_frames()
+    )
+    per_call = WholeBodyController(MODEL, VEL, WbcParameters(), method=method, **legs_frames())
     by_param.config.update(q)
     t = perturbed_targets(by_param, rng, 1e-3)
     ref = by_param.step(q, "double", t)
@@ -222,7 +229,7 @@ def test_per_call_double_support_base_equals_parameter(method: str) -> None:
 
 def test_step_validates_q_and_targets() -> None:
     """Issue 13 item 13: typed errors naming the argument (and q's shape), not AttributeError."""
-    wbc = WholeBodyController(MODEL, VEL)
+    wbc = WholeBodyController(MODEL, VEL, **legs_frames())
     wbc.config.update(Q_HOME)
     t = WbcTargets.hold(wbc.config)
     with pytest.raises(WbcInputError, match="targets must be a WbcTargets, got NoneType"):
@@ -238,5 +245,5 @@ def test_step_validates_q_and_targets() -> None:
     assert wbc.stats.ticks == 0
     # a list is accepted as q and gives the same command as the array
     out_list = wbc.step(list(Q_HOME), "left", t)
-    out_arr = WholeBodyController(MODEL, VEL).step(Q_HOME, "left", t)
+    out_arr = WholeBodyController(MODEL, VEL, **legs_frames()).step(Q_HOME, "left", t)
     assert np.array_equal(out_list.q_ref, out_arr.q_ref)

@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.robot import load_mujoco, load_pinocchio
+from sim.robot import legs_frames, load_mujoco, load_pinocchio
 from sim.state import StateMap
 from wbc_qp import (
     Configuration,
@@ -74,7 +74,7 @@ def finite_difference_jacobians(q: np.ndarray, side: str) -> dict[str, np.ndarra
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_stance_jacobians_match_finite_differences(seed: int, side: str) -> None:
     q = random_configuration(np.random.default_rng(seed))
-    cfg = Configuration(MODEL, q=q)
+    cfg = Configuration(MODEL, q=q, **legs_frames())
     jac = StanceKinematics(cfg).compute(side)
     fd = finite_difference_jacobians(q, side)
     assert np.abs(jac.com - fd["com"]).max() <= 1e-6
@@ -87,7 +87,7 @@ def test_stance_jacobians_match_finite_differences(seed: int, side: str) -> None
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_three_derivations_agree(seed: int, side: str) -> None:
     """Closed form == floating-base null-space elimination == thesis (3.19), corrected (3.28), (3.16)."""
-    cfg = Configuration(MODEL, q=random_configuration(np.random.default_rng(seed)))
+    cfg = Configuration(MODEL, q=random_configuration(np.random.default_rng(seed)), **legs_frames())
     fast = StanceKinematics(cfg).compute(side)
     generic = stance_jacobians_nullspace(cfg, side)
     assert np.abs(fast.stacked - generic.stacked).max() <= 1e-12
@@ -99,7 +99,7 @@ def test_three_derivations_agree(seed: int, side: str) -> None:
 def test_printed_swing_jacobian_is_off_by_the_foot_lever_arm() -> None:
     """(3.27) drops ᶠR_0(⁰ω_f x ⁰P_f): the printed (3.28) differs from finite differences."""
     q = random_configuration(np.random.default_rng(5))
-    cfg = Configuration(MODEL, q=q)
+    cfg = Configuration(MODEL, q=q, **legs_frames())
     fd = finite_difference_jacobians(q, "left")
     printed = thesis_swing_jacobian(cfg, "left", as_printed=True)
     err = np.abs(printed - fd["swing"])
@@ -111,7 +111,7 @@ def test_printed_swing_jacobian_is_off_by_the_foot_lever_arm() -> None:
 def test_com_jacobian_against_mujoco_subtree_com(seed: int) -> None:
     """J_c from MuJoCo's mj_jacSubtreeCom and mj_jacBody, eliminated through the stance sole."""
     q = random_configuration(np.random.default_rng(seed))
-    cfg = Configuration(MODEL, q=q)
+    cfg = Configuration(MODEL, q=q, **legs_frames())
     d = mujoco.MjData(MJ)
     d.qpos[:] = SMAP.q_to_mujoco(q)
     mujoco.mj_forward(MJ, d)
@@ -132,7 +132,7 @@ def test_com_jacobian_against_mujoco_subtree_com(seed: int) -> None:
 def test_double_support_nullspace_agrees_with_stance_elimination() -> None:
     """Both feet fixed: the floating-base null space equals the null space of the held foot's J_sw."""
     q = random_configuration(np.random.default_rng(8))
-    cfg = Configuration(MODEL, q=q)
+    cfg = Configuration(MODEL, q=q, **legs_frames())
     n_full, n_joints = double_support_nullspace(cfg)
     assert n_full.shape == (18, 6)
     for base in ("left", "right"):

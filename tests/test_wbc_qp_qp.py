@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 
-from sim.robot import load_mujoco, load_pinocchio, velocity_limit_vector
+from sim.robot import legs_frames, load_mujoco, load_pinocchio, velocity_limit_vector
 from sim.state import StateMap
 from wbc_qp import (
     OsqpSettings,
@@ -89,7 +89,7 @@ def controller_problem() -> QpProblem:
     mj = load_mujoco()
     q = StateMap(mj, model).q_to_pinocchio(mj.key("home").qpos)
     wbc = WholeBodyController(
-        model, velocity_limit_vector(model), WbcParameters(velocity_limit_scale=0.05)
+        model, velocity_limit_vector(model), WbcParameters(velocity_limit_scale=0.05), **legs_frames()
     )
     wbc.config.update(q)
     t = WbcTargets.hold(wbc.config)

@@ -8,7 +8,7 @@ import pytest
 import scipy.signal
 from scipy.integrate import solve_ivp
 
-from sim.robot import load_mujoco, load_pinocchio
+from sim.robot import legs_frames, load_mujoco, load_pinocchio
 from sim.state import StateMap
 from wbc_qp import (
     Configuration,
@@ -224,7 +224,7 @@ def test_stance_ankle_compensator_makes_the_sole_horizontal() -> None:
     model = load_pinocchio()
     mj = load_mujoco()
     q = StateMap(mj, model).q_to_pinocchio(mj.key("home").qpos)
-    cfg = Configuration(model, q=q)
+    cfg = Configuration(model, q=q, **legs_frames())
     comp = StanceAnkleCompensator(cfg)
     assert np.abs(comp.compensation("left")).max() <= 1e-12  # already flat at home
     rng = np.random.default_rng(1)
@@ -252,7 +252,7 @@ def test_stance_ankle_compensator_aims_the_sole_at_a_given_normal() -> None:
     model = load_pinocchio()
     mj = load_mujoco()
     q = StateMap(mj, model).q_to_pinocchio(mj.key("home").qpos)
-    cfg = Configuration(model, q=q)
+    cfg = Configuration(model, q=q, **legs_frames())
     comp = StanceAnkleCompensator(cfg)
     rng = np.random.default_rng(2)
     for _ in range(5):

@@ -15,7 +15,7 @@ import pytest
 from scipy.optimize import lsq_linear
 from test_wbc_qp_qp import kkt_residual
 
-from sim.robot import load_mujoco, load_pinocchio, velocity_limit_vector
+from sim.robot import legs_frames, load_mujoco, load_pinocchio, velocity_limit_vector
 from sim.state import StateMap
 from wbc_qp import (
     FootRectangle,
@@ -48,7 +48,7 @@ def stress_run(
     solver: str, native: bool, support: str, gain_time: float, ticks: int, check_every: int = 0
 ) -> dict[str, float]:
     params = WbcParameters(gain_time=gain_time, control_period=DT, solver=solver, native_solver=native)
-    wbc = WholeBodyController(MODEL, VEL, params, fallback="raise")
+    wbc = WholeBodyController(MODEL, VEL, params, fallback="raise", **legs_frames())
     cfg = wbc.config.update(Q_HOME)
     t = WbcTargets.hold(cfg)
     t.com_position = t.com_position + np.array([0.3, 0.0, -0.3])
@@ -94,7 +94,9 @@ def test_stress_limits_hard_no_fallback_kkt(solver: str, native: bool, support: 
 
 def test_unpolished_osqp_is_projected_onto_the_bounds() -> None:
     """An OSQP solution without polishing crosses bounds by ~1e-6; the returned x meets them exactly."""
-    wbc = WholeBodyController(MODEL, VEL, WbcParameters(gain_time=DT, control_period=DT))
+    wbc = WholeBodyController(
+        MODEL, VEL, WbcParameters(gain_time=DT, control_period=DT), **legs_frames()
+    )
     cfg = wbc.config.update(Q_HOME)
     t = WbcTargets.hold(cfg)
     t.com_position = t.com_position + np.array([0.3, 0.0, -0.3])
@@ -123,7 +125,9 @@ def test_fallbacks_obey_the_limits_and_are_counted() -> None:
     zc = ZmpConstraint(feet, margin=1.0)
     params = WbcParameters(gain_time=DT, control_period=DT)
     for fallback, label in (("pinv", "pinv(fallback)"), ("quadprog", "pinv(fallback)")):
-        wbc = WholeBodyController(MODEL, VEL, params, zmp_constraint=zc, fallback=fallback)
+        wbc = WholeBodyController(
+            MODEL, VEL, params, zmp_constraint=zc, fallback=fallback, **legs_frames()
+        )
         cfg = wbc.config.update(Q_HOME)
         t = WbcTargets.hold(cfg)
         t.com_position = t.com_position + np.array([0.3, 0.0, -0.3])
@@ -132,7 +136,9 @@ def test_fallbacks_obey_the_limits_and_are_counted() -> None:
         assert np.all(np.abs(out.q_ref - Q_HOME[7:]) <= VEL * DT * (1 + 1e-12))
         free = np.linalg.solve(out.jacobian, out.task_velocity)  # what an unprojected pinv sends
         assert np.max(np.abs(free) - VEL) > 1.0
-    strict = WholeBodyController(MODEL, VEL, params, zmp_constraint=zc, fallback="raise")
+    strict = WholeBodyController(
+        MODEL, VEL, params, zmp_constraint=zc, fallback="raise", **legs_frames()
+    )
     strict.config.update(Q_HOME)
     with pytest.raises(QpSolveError):
         strict.step(Q_HOME, "double", WbcTargets.hold(strict.config))
@@ -141,7 +147,7 @@ def test_fallbacks_obey_the_limits_and_are_counted() -> None:
 def test_fallback_solver_serves_the_tick() -> None:
     """A primary solver capped at one iteration fails; the fallback solver's answer is the optimum."""
     params = WbcParameters(osqp=OsqpSettings(max_iter=1, polish=False), gain_time=DT, control_period=DT)
-    wbc = WholeBodyController(MODEL, VEL, params, fallback="daqp")
+    wbc = WholeBodyController(MODEL, VEL, params, fallback="daqp", **legs_frames())
     cfg = wbc.config.update(Q_HOME)
     t = WbcTargets.hold(cfg)
     t.com_position = t.com_position + np.array([0.05, 0.0, -0.05])
@@ -159,7 +165,7 @@ def test_task_list_with_a_posture_task_is_bounded_least_squares(support: str) ->
     params = WbcParameters(gain_time=DT, control_period=DT, solver="daqp", damping=0.0)
     posture = Q_HOME[7:] + rng.uniform(-0.2, 0.2, 12)
     tasks = [*WholeBodyController.default_tasks(params), PostureStackTask(posture, 2.0, 0.5)]
-    wbc = WholeBodyController(MODEL, VEL, params, tasks=tasks)
+    wbc = WholeBodyController(MODEL, VEL, params, tasks=tasks, **legs_frames())
     cfg = wbc.config.update(Q_HOME)
     t = WbcTargets.hold(cfg)
     t.com_position = t.com_position + np.array([0.02, -0.01, -0.03])

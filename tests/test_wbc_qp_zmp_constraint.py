@@ -8,7 +8,7 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from sim.model_data import foot_box
-from sim.robot import load_mujoco, load_pinocchio, velocity_limit_vector
+from sim.robot import legs_frames, load_mujoco, load_pinocchio, velocity_limit_vector
 from sim.state import StateMap
 from wbc_qp import (
     Configuration,
@@ -54,7 +54,7 @@ def test_convex_hull_and_halfplanes_match_qhull() -> None:
 
 
 def test_polygon_of_double_support_contains_both_feet() -> None:
-    cfg = Configuration(MODEL, q=Q_HOME)
+    cfg = Configuration(MODEL, q=Q_HOME, **legs_frames())
     zc = ZmpConstraint(model_feet())
     poly = zc.polygon(cfg, "double")
     corners = []
@@ -89,6 +89,7 @@ def test_predicted_zmp_stays_in_the_polygon(constrained: bool) -> None:
         velocity_limit_vector(MODEL),
         WbcParameters(gain_time=dt, control_period=dt),
         zmp_constraint=zc,
+        **legs_frames(),
     )
     wbc.config.update(Q_HOME)
     t = WbcTargets.hold(wbc.config)
@@ -135,11 +136,14 @@ def test_soft_zmp_constraint_slack_covers_the_predicted_zmp_and_satisfies_kkt() 
         velocity_limit_vector(MODEL),
         params,
         zmp_constraint=ZmpConstraint(feet, weight=1e3, horizon=horizon),
+        **legs_frames(),
     )
     exact = ZmpConstraint(feet, weight=1e3, linear_weight=1e7, horizon=horizon)
     hard = ZmpConstraint(feet, horizon=horizon)
     pair = [
-        WholeBodyController(MODEL, velocity_limit_vector(MODEL), params, zmp_constraint=z)
+        WholeBodyController(
+            MODEL, velocity_limit_vector(MODEL), params, zmp_constraint=z, **legs_frames()
+        )
         for z in (exact, hard)
     ]
     soft.config.update(Q_HOME)

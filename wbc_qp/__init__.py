@@ -3,7 +3,8 @@
 Public API::
 
     from wbc_qp import WholeBodyController, WbcParameters, WbcTargets
-    wbc = WholeBodyController(model, velocity_limits)          # QP (OSQP) by default
+    wbc = WholeBodyController(model, velocity_limits,           # QP (OSQP) by default
+                              sole_frames={"left": ..., "right": ...}, base_frame=...)
     out = wbc.step(q, "left", targets)                          # out.q_ref -> position servos
 
 plus the building blocks: :class:`Configuration`, stance-fixed Jacobians, tasks, limits, the

@@ -68,6 +68,13 @@ def bundled_description_path() -> Path:
     return Path(next(iter(spec.submodule_search_locations))) / "robots" / "legs.toml"
 
 
+def bundled_frames() -> dict[str, Any]:
+    """``sole_frames`` and ``base_frame`` of the bundled robot (its description), as keywords
+    of :class:`~wbc_qp.WholeBodyController`."""
+    desc = load_description(bundled_description_path())
+    return {"sole_frames": desc.pin_sole_frames, "base_frame": desc.base_frame}
+
+
 def load_model() -> tuple[pin.Model, np.ndarray, np.ndarray]:
     """The bundled model (from its robot description), its velocity limits and home posture."""
     desc = load_description(bundled_description_path())
@@ -119,7 +126,7 @@ def run_controller(
     """Run one method on one scenario; return timings and errors."""
     make_targets, support = SCENARIOS[scenario]
     params = WbcParameters(gain_time=DT, control_period=DT, solver=solver, native_solver=native)
-    wbc = WholeBodyController(model, vel, params, method=method)
+    wbc = WholeBodyController(model, vel, params, method=method, **bundled_frames())
     cfg = wbc.config.update(q_home)
     t = WbcTargets.hold(cfg)
     start = {"com": cfg.com.copy(), "right": cfg.sole_position["right"].copy(), "com_now": cfg.com}
@@ -170,7 +177,7 @@ def run_stress(
 ) -> dict[str, Any]:
     """Issue 10's stress problem; worst limit violations against the model's own limits."""
     params = WbcParameters(gain_time=gain_time, control_period=DT, solver=solver, native_solver=native)
-    wbc = WholeBodyController(model, vel, params)
+    wbc = WholeBodyController(model, vel, params, **bundled_frames())
     cfg = wbc.config.update(q_home)
     t = WbcTargets.hold(cfg)
     t.com_position = t.com_position + np.array([0.3, 0.0, -0.3])
@@ -270,7 +277,7 @@ def run_pink(
     torso.set_target(conf.get_transform_frame_to_world(base))
     for f, s in zip(feet, ("left", "right"), strict=True):
         f.set_target(conf.get_transform_frame_to_world(soles[s]))
-    ours = Configuration(m, q=q_home)
+    ours = Configuration(m, soles, base, q=q_home)
     kin = StanceKinematics(ours)
     c0 = ours.com.copy()
     right0 = ours.sole_position["right"].copy()

@@ -15,6 +15,7 @@ Jacobians and the CoM Jacobian (one ``computeJointJacobians`` + ``updateFramePla
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Literal
 
 import numpy as np
@@ -52,16 +53,18 @@ class Configuration:
 
     Args:
         model: Pinocchio model with a free-flyer root joint (nq = nv + 1) followed by the leg joints.
-        sole_frames: frame name of each sole (the contact frame, world-aligned at zero posture).
-        base_frame: frame of the torso/base (link 0 of section 3.2.1).
+        sole_frames: frame name of each sole, ``{"left": ..., "right": ...}`` (the contact frame,
+            world-aligned at zero posture; a robot description's ``pin_sole_frames``).
+        base_frame: frame of the torso/base (link 0 of section 3.2.1; the description's
+            ``base_frame``).
         q: optional initial configuration (nq,).
     """
 
     def __init__(
         self,
         model: pin.Model,
-        sole_frames: dict[str, str] | None = None,
-        base_frame: str = "base",
+        sole_frames: Mapping[str, str],
+        base_frame: str,
         q: np.ndarray | None = None,
     ) -> None:
         if model.njoints < 2 or model.joints[1].shortname() != "JointModelFreeFlyer":
@@ -75,7 +78,14 @@ class Configuration:
         self.model = model
         self.data = model.createData()
         self.nj: int = model.nv - 6
-        names = sole_frames or {"left": "left_sole", "right": "right_sole"}
+        if not isinstance(sole_frames, Mapping):
+            raise WbcInputError(
+                "sole_frames must map 'left' and 'right' to frame names of the model (a robot "
+                f"description's pin_sole_frames), got {sole_frames!r}"
+            )
+        if not isinstance(base_frame, str):
+            raise WbcInputError(f"base_frame must be a frame name of the model, got {base_frame!r}")
+        names = dict(sole_frames)
         self.sole_frame: dict[str, int] = {}
         for side in SIDES:
             if side not in names or not model.existFrame(names[side]):

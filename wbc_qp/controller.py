@@ -46,7 +46,7 @@ orientations; a damping μ |qdot|² keeps straight-knee postures well posed.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -357,8 +357,9 @@ class WholeBodyController:
         method: str = "qp",
         zmp_constraint: ZmpConstraint | None = None,
         fallback: str = "pinv",
-        sole_frames: dict[str, str] | None = None,
-        base_frame: str = "base",
+        *,
+        sole_frames: Mapping[str, str],
+        base_frame: str,
         tasks: Sequence[StackTask] | None = None,
         constraints: Sequence[Any] | None = None,
     ) -> None:
