@@ -197,9 +197,20 @@ class WalkingController:
         #: Replans made / replans whose plan could not meet the boundedness condition in bounds.
         self.replans = 0
         self.replans_infeasible = 0
+        #: Feedback checks of the capture point (replans are made only outside the dead zone).
+        self.replan_checks = 0
+        #: Dead zone (x, y) [m] of the capture-point error per stance foot (see _replan).
+        self._deadband = {
+            s: (
+                p.feedback_deadband * 0.5 * (robot.feet[s].x_max - robot.feet[s].x_min),
+                p.feedback_deadband * 0.5 * (robot.feet[s].y_max - robot.feet[s].y_min),
+            )
+            for s in SIDES
+        }
         if p.feedback_rate > 0.0:
             limits = robot.stepping_limits if robot.stepping_limits is not None else SteppingLimits()
             self._replanner = Replanner(self.walk_gait, limits)
+            self._nominal_gait = p.gait(self.z_walk, "thesis", step_width=w)
             self._replan_every = 1.0 / p.feedback_rate
         self.walk_start_x: float | None = None
         self.status = ControllerStatus(stance=self.stance)
@@ -402,6 +413,11 @@ class WalkingController:
             if self.turning:
                 plan = self._plan_turned(t, com, vcom, stance_xy, swing_xyz)
             else:
+                if self._replanner is not None:
+                    # Feedback stepping: the step starts on the nominal design (the thesis
+                    # policy); the measurement enters through the capture point's error outside
+                    # the ankle's dead zone, by the replan of this same tick (see _replan).
+                    gait = self._nominal_gait
                 plan = plan_step(gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t)
             if not p.replan:
                 self.master_plan = plan
@@ -420,7 +436,7 @@ class WalkingController:
         #: End of the current step (its double support) [s].
         self.step_end = t + self.reference.duration
         self._stance_zmp = stance_xy
-        self._next_replan = t + self._replan_every if self.phase == Phase.SINGLE else math.inf
+        self._next_replan = t if self.phase == Phase.SINGLE and self._replanner else math.inf
         if self.walk_start_x is None:
             self.walk_start_x = float(com[0])
         shift = (
@@ -447,19 +463,51 @@ class WalkingController:
             record["landing_yaw"] = self.heading[_other(self.stance)]
         self.step_records.append(record)
 
+    def _capture_error(
+        self, t: float, com: np.ndarray, vcom: np.ndarray
+    ) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
+        """The reference CoM (x, y) [m] and velocity [m/s] at t, and the measured capture point's
+        error x_u,measured - x_u,ref [m] per axis outside the dead zone (:meth:`_replan`)."""
+        c_ref, cv_ref, _ = self.reference.com(t)
+        (rx, ry), (rvx, rvy) = c_ref[0].tolist(), cv_ref[0].tolist()
+        w = self.omega
+        (mx, my, _), (mvx, mvy, _) = com.tolist(), vcom.tolist()
+        dx, dy = self._deadband[self.stance]
+        ex = mx + mvx / w - (rx + rvx / w)
+        ey = my + mvy / w - (ry + rvy / w)
+        ex = math.copysign(max(abs(ex) - dx, 0.0), ex)
+        ey = math.copysign(max(abs(ey) - dy, 0.0), ey)
+        return (rx, ry), (rvx, rvy), (ex, ey)
+
     def _replan(self, t: float, com: np.ndarray, vcom: np.ndarray) -> None:
-        """Feedback stepping: the rest of the current step replanned from the measured CoM (the
-        landing, and with ``feedback_free_time`` the touchdown time; the swing retargeted from its
-        reference's position, velocity and acceleration now)."""
+        """Feedback stepping: the rest of the current step replanned when the measured capture
+        point leaves the dead zone that the stance ankle handles (the landing, and with
+        ``feedback_free_time`` the touchdown time; the swing retargeted from its reference's
+        position, velocity and acceleration now).
+
+        The stabilizer (4.10) tracks the reference CoM by moving the ZMP inside the stance foot
+        (the ankle strategy); replanning from the raw measured state would re-anchor that
+        reference every tick, leaving the stabilizer nothing to correct, and amplify the
+        measurement's ringing by the step gain (≈ e^{ωτ}, about 36 at τ = 0.9 s). So the replan
+        starts from the reference's own state with its unstable component x_u = x_c + ẋ_c/ω
+        moved by the part of the error e = x_u,measured - x_u,ref outside the dead zone
+        ±``feedback_deadband`` x the stance foot's half-extent per axis (the reference CoM
+        position stays continuous, its velocity jumps by ω times that part). Inside the dead
+        zone no replan is made (the plan, consistent with the boundedness condition, stays)."""
         assert self._replanner is not None
         self._next_replan += self._replan_every
         remaining = self.touchdown_time - t
         if remaining <= self._replanner.limits.min_remaining_time:
             return  # too close to touchdown: the landing stays
+        self.replan_checks += 1
+        (rx, ry), (rvx, rvy), (ex, ey) = self._capture_error(t, com, vcom)
+        if ex == 0.0 and ey == 0.0:
+            return
+        w = self.omega
         sp, sv, sa = self.swing.evaluate(t)
         plan = self._replanner.replan(
-            t, com[:2], vcom[:2], self.reference.zmp(t)[0], self._stance_zmp, self.stance,
-            remaining, t - self.step_t0, sp[0], sv[0], sa[0],
+            t, (rx, ry), (rvx + w * ex, rvy + w * ey), self.reference.zmp(t)[0], self._stance_zmp,
+            self.stance, remaining, t - self.step_t0, sp[0], sv[0], sa[0],
             free_time=self.params.feedback_free_time,
         )  # fmt: skip
         self.replans += 1

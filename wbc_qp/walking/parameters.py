@@ -104,7 +104,10 @@ class WalkingParameters:
         current step during its single support at this rate from the measured CoM
         (:class:`lipm_opt.feedback.Replanner`: the landing within the robot's stepping limits,
         recovery over several steps when one cannot capture the state, the swing retargeted);
-        ``feedback_free_time`` replans the remaining step time too.
+        ``feedback_free_time`` replans the remaining step time too; ``feedback_deadband`` in
+        [0, 1]: a replan is made only when the measured capture point leaves the reference's by
+        more than this fraction of the stance foot's half-length (x) / half-width (y), the error
+        the stabilizer's ankle strategy absorbs (:meth:`WalkingController._replan`).
     Base state
         ``base_state`` ``"truth"`` (the plant's base pose and velocity, as a simulator gives them)
         or ``"estimated"`` (:class:`wbc_qp.walking.BaseStateEstimator`: IMU orientation and
@@ -132,6 +135,7 @@ class WalkingParameters:
     turn_per_step: float = 0.0
     feedback_rate: float = 0.0
     feedback_free_time: bool = False
+    feedback_deadband: float = 0.25
     base_state: str = "truth"
     base_angular_velocity: str = "gyro"
     step_length_bounds: tuple[float, float] | None = None
@@ -214,6 +218,7 @@ class WalkingParameters:
         check_number("touchdown_min_fraction", self.touchdown_min_fraction, 0.0, 1.0)
         check_number("touchdown_force", self.touchdown_force, 0.0, 1000.0, "N")
         check_number("feedback_rate", self.feedback_rate, 0.0, self.control_rate, "Hz")
+        check_number("feedback_deadband", self.feedback_deadband, 0.0, 1.0)
         if self.feedback_rate > 0.0 and (not self.replan or self.turn_per_step != 0.0):
             raise WalkingParameterError(
                 "feedback_rate must be 0 with replan False or a turning walk (feedback stepping "
