@@ -1,0 +1,104 @@
+"""Feedback stepping inside the walking controller (issue 11), in MuJoCo with the description's
+stepping limits: the replans a push causes, checked against the LIPM ODE (solve_ivp) and the
+boundedness condition (2.16) by quadrature, with the target recomputed here from the measured CoM,
+the previous reference and the dead zone; the MuJoCo walk's own outcome (its fall monitor) with
+and without feedback for the same push.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad, solve_ivp
+
+from sim.push import Push, PushSimulation
+from sim.walk import WalkParameterError, walk_parameters
+
+
+def quad_xu(plan, omega: float, d: int) -> float:
+    """x_u*(t0) = ω ∫ e^{-ω(τ - t0)} x_zmp(τ) dτ (2.16), adaptive quadrature piece by piece."""
+    zmp = plan.zmp_trajectory
+    f = lambda tau: omega * math.exp(-omega * (tau - plan.t0)) * plan.zmp(tau)[0, d]  # noqa: E731
+    total = sum(quad(f, a, b, epsabs=1e-14, epsrel=1e-13)[0] for a, b in itertools.pairwise(zmp.knots))
+    return total + zmp.final[d] * math.exp(-omega * (zmp.end - plan.t0))
+
+
+def ode_check(plan, omega: float, t_end: float) -> float:
+    """Integrate ẍ = ω² (x - x_zmp) (2.9) from the plan's CoM at t0 to t_end knot to knot; the
+    largest distance [m] between the integrated and the plan's CoM on the way."""
+    pos, vel, _ = plan.com(plan.t0)
+    y = np.concatenate([pos[0], vel[0]])
+    knots = [k for k in plan.zmp_trajectory.knots if k < t_end] + [t_end]
+    worst = 0.0
+    for a, b in itertools.pairwise(knots):
+        ts = np.linspace(a, b, 5)
+        rhs = lambda t, s: np.concatenate([s[2:], omega**2 * (s[:2] - plan.zmp(t)[0])])  # noqa: E731
+        sol = solve_ivp(rhs, (a, b), y, t_eval=ts, method="DOP853", rtol=1e-12, atol=1e-13)
+        worst = max(worst, float(np.abs(sol.y[:2].T - plan.com(ts)[0]).max()))
+        y = sol.y[:, -1]
+    return worst
+
+
+def pushed_walk(feedback: bool):
+    """6 steps of the bundled legs, 200 N for 0.1 s in +x at mid single support of step 3."""
+    kw = {"feedback_rate": 50.0} if feedback else {}
+    ps = PushSimulation(walk_parameters("legs", steps=6, **kw), Push(force=200.0, direction="x"))
+    ctrl = ps.walk.controller
+    seen: list[dict] = []
+    if feedback:
+        original = ctrl._replan
+
+        def spy(t, com, vcom):
+            before = ctrl.reference
+            n = ctrl.replans
+            stance = ctrl.stance
+            original(t, com, vcom)
+            if ctrl.replans > n:
+                seen.append(
+                    {"t": t, "com": com[:2].copy(), "vcom": vcom[:2].copy(), "before": before,
+                     "plan": ctrl.reference, "stance": stance}
+                )  # fmt: skip
+
+        ctrl._replan = spy
+    return ps.run(), ctrl, seen
+
+
+def test_a_push_replans_bounded_plans_that_the_lipm_ode_follows_and_the_walk_survives() -> None:
+    res_fb, ctrl, seen = pushed_walk(True)
+    res_off, _, _ = pushed_walk(False)
+    # MuJoCo's outcome: the same push falls without feedback stepping and is survived with it.
+    assert not res_off.survived
+    assert res_fb.applied and res_fb.survived and res_fb.report.steps_completed == 6
+    assert 3 <= len(seen) <= ctrl.replan_checks
+    w = ctrl.omega
+    feet = ctrl.robot.feet
+    band = ctrl.params.feedback_deadband
+    for rec in seen:
+        plan, before, t = rec["plan"], rec["before"], rec["t"]
+        foot = feet[rec["stance"]]
+        half = (0.5 * (foot.x_max - foot.x_min), 0.5 * (foot.y_max - foot.y_min))
+        c_ref, v_ref, _ = before.com(t)
+        xu_ref = c_ref[0] + v_ref[0] / w
+        err = rec["com"] + rec["vcom"] / w - xu_ref
+        excess = np.sign(err) * np.maximum(np.abs(err) - band * np.array(half), 0.0)
+        assert np.any(excess != 0.0)
+        # The reference CoM position is continuous at the replan.
+        np.testing.assert_allclose(plan.com(t)[0][0], c_ref[0], atol=1e-9)
+        # Boundedness (2.16) by quadrature: x_u*(t0) = the target (plus the reported violation).
+        for d in (0, 1):
+            target = xu_ref[d] + excess[d] + plan.violation[d]
+            assert quad_xu(plan, w, d) == pytest.approx(target, abs=1e-9)
+        # The LIPM ODE under the replanned ZMP reproduces the replanned CoM to the touchdown.
+        assert ode_check(plan, w, plan.touchdown) < 1e-7
+        # The retargeted swing lands where the plan's first foothold is.
+        np.testing.assert_allclose(plan.swing_trajectory.landing[:2], plan.footholds[0], atol=1e-12)
+    assert any(plan["plan"].feasible for plan in seen)
+
+
+def test_feedback_deadband_is_checked() -> None:
+    for bad in (-0.1, 1.5, math.nan):
+        with pytest.raises(WalkParameterError, match="feedback_deadband"):
+            walk_parameters("legs", feedback_deadband=bad)
