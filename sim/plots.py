@@ -247,3 +247,58 @@ def write_plots(report: WalkReport, directory: str | Path) -> list[Path]:
         _save(fig, paths[-1])
         plt.close(fig)
     return paths
+
+
+def write_speed_plot(report: WalkReport, directory: str | Path) -> Path:
+    """``speed.png`` of a walk with a speed profile (issue 11): the commanded speed [m/s] and
+    each step's measured speed (CoM x advance over the step's duration) against time, and the
+    period of every step chosen by case I (2.31; open markers: no root in the period window, the
+    least residual). Returns the path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lipm_opt.feedback import SpeedProfile
+
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    p = report.params
+    if p.speed_profile is None:
+        raise ValueError("write_speed_plot needs a walk with a speed_profile")
+    prof = SpeedProfile(p.speed_profile)
+    t0 = p.settle_time + p.start_duration
+    recs = [r for r in report.steps if "commanded_speed" in r]
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
+    end = max([prof.end] + [r["t0"] - t0 + r["period"] for r in recs])
+    tt = np.linspace(0.0, end, 400)
+    ax1.plot(tt, [prof.speed(x) for x in tt], "C1--", lw=1.2, label="commanded (profile)")
+    done = [r for r in recs if "measured_speed" in r]
+    ax1.step(
+        [r["t0"] - t0 for r in done], [r["measured_speed"] for r in done], "C0", where="post",
+        label="measured (CoM x advance / step duration)",
+    )  # fmt: skip
+    ax1.plot([r["t0"] - t0 for r in recs], [r["commanded_speed"] for r in recs], "C1o", ms=3)
+    ax1.set_ylabel("speed [m/s]")
+    ax1.grid(alpha=0.3)
+    ax1.legend(loc="upper right")
+    ax1.set_title(f"speed profile: {p.robot}, {report.steps_completed} steps (issue 11)")
+    for exact, style in ((True, "C2o"), (False, "C3o")):
+        sel = [r for r in recs if r["period_exact"] == exact]
+        ax2.plot(
+            [r["t0"] - t0 for r in sel], [r["period"] for r in sel], style,
+            mfc=None if exact else "none",
+            label="case I root" if exact else "no root in the window: least residual",
+        )  # fmt: skip
+    lo, hi = p.speed_period_bounds
+    ax2.axhline(lo, color="0.5", lw=0.8, ls=":")
+    ax2.axhline(hi, color="0.5", lw=0.8, ls=":")
+    ax2.set_ylabel("step period T [s]")
+    ax2.set_xlabel("t from the first step [s]")
+    ax2.grid(alpha=0.3)
+    ax2.legend(loc="upper right")
+    fig.tight_layout()
+    path = out / "speed.png"
+    _save(fig, path)
+    plt.close(fig)
+    return path

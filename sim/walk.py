@@ -635,6 +635,7 @@ FIELD_FLAGS: dict[str, str] = {
     "terrain": "--terrain",
     "feedback_rate": "--feedback-rate",
     "feedback_free_time": "--feedback-free-time",
+    "speed_profile": "--speed-profile",
     "base_angular_velocity": "--base-angular-velocity",
 }
 
@@ -712,6 +713,7 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         "feedback_rate": args.feedback_rate,
         "feedback_free_time": args.feedback_free_time,
         "base_angular_velocity": args.base_angular_velocity,
+        "speed_profile": args.speed_profile,
     }
     if args.turn:
         kw["turn_per_step"] = math.radians(args.turn)
@@ -869,6 +871,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--feedback-free-time", action="store_true",
         help="with --feedback-rate: replan the remaining step time too",
     )  # fmt: skip
+    p.add_argument(
+        "--speed-profile", type=speed_profile_arg, default=None, metavar="T:V,...",
+        help="commanded speed [m/s] over time [s] from the first step, e.g. 0:0,2:0.5,8:0.1,12:0 "
+        "(linear in between); each step's period by case I in [0.6, 1.5] s, d = vT",
+    )  # fmt: skip
+
+
+def speed_profile_arg(text: str) -> tuple[tuple[float, float], ...]:
+    """``--speed-profile T:V,...`` as (time [s], speed [m/s]) pairs (one-line errors)."""
+    from lipm_opt.errors import InvalidParameterError
+    from lipm_opt.feedback import SpeedProfile
+
+    try:
+        prof = SpeedProfile.parse(text, "--speed-profile")
+    except InvalidParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return tuple(zip(prof.times.tolist(), prof.speeds.tolist(), strict=True))
 
 
 def check_outputs(args: argparse.Namespace) -> None:
@@ -955,6 +974,10 @@ def main(args: argparse.Namespace) -> int:
 
         for f in write_plots(report, args.plots):
             print(f"  plot                 {f}")
+        if params.speed_profile is not None:
+            from sim.plots import write_speed_plot
+
+            print(f"  plot                 {write_speed_plot(report, args.plots)}")
     if args.video is not None:
         print(f"  video                {args.video}")
     return 1 if report.fell else 0

@@ -102,3 +102,40 @@ def test_feedback_deadband_is_checked() -> None:
     for bad in (-0.1, 1.5, math.nan):
         with pytest.raises(WalkParameterError, match="feedback_deadband"):
             walk_parameters("legs", feedback_deadband=bad)
+
+
+def test_speed_profile_times_each_step_and_the_mujoco_walk_follows_the_command() -> None:
+    from lipm_opt.feedback import SpeedProfile
+    from sim.walk import run_walk
+
+    prof = SpeedProfile([(0.0, 0.2), (3.0, 0.4)])
+    params = walk_parameters("legs", steps=5, speed_profile=prof)
+    assert params.speed_profile == ((0.0, 0.2), (3.0, 0.4))  # stored as its pairs
+    rep = run_walk(params)
+    assert not rep.fell and rep.stopped and rep.steps_completed == 5
+    lo, hi = params.speed_period_bounds
+    t_first = params.settle_time + params.start_duration
+    walking = [r for r in rep.steps if not r["stop"]]
+    assert len(walking) == 5
+    for rec in walking:
+        assert rec["commanded_speed"] == pytest.approx(prof.speed(rec["t0"] - t_first), abs=1e-12)
+        assert lo <= rec["period"] <= hi
+        # The foot advance d_ss + Δx of the planned step is d = vT (2.24).
+        advance = rec["step_length"][0] + params.single_support_length
+        assert advance == pytest.approx(rec["commanded_speed"] * rec["period"], abs=1e-9)
+    # MuJoCo's CoM (x advance over each step) after the first step, against the command.
+    for rec in walking[1:]:
+        assert rec["measured_speed"] == pytest.approx(rec["commanded_speed"], abs=0.08)
+
+
+def test_speed_profile_is_checked() -> None:
+    for bad, kw in (
+        (((1.0, 0.0), (0.5, 0.1)), {}),
+        (((0.0, 11.0),), {}),
+        (((0.0, 0.3),), {"feedback_rate": 50.0}),
+        ("0:0.3", {}),
+    ):
+        with pytest.raises(WalkParameterError, match="speed_profile"):
+            walk_parameters("legs", speed_profile=bad, **kw)
+    with pytest.raises(WalkParameterError, match="speed_period_bounds"):
+        walk_parameters("legs", speed_profile=((0.0, 0.3),), speed_period_bounds=(1.0, 0.5))

@@ -30,7 +30,7 @@ is held at its touchdown placement (z = 0) by its task.
 from __future__ import annotations
 
 import math
-from dataclasses import fields
+from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
@@ -38,7 +38,7 @@ import pinocchio as pin
 
 from lipm_opt import GaitParameters, StepPlan, plan_step, plan_stop, quintic_swing
 from lipm_opt.errors import InvalidParameterError, PlanningError
-from lipm_opt.feedback import Replanner, SteppingLimits
+from lipm_opt.feedback import Replanner, SpeedProfile, SteppingLimits, period_for_speed
 from lipm_opt.reference import LipmReference, hold_reference, start_reference
 from lipm_opt.replan import HeadingPlan, plan_in_heading
 
@@ -212,6 +212,11 @@ class WalkingController:
             self._replanner = Replanner(self.walk_gait, limits)
             self._nominal_gait = p.gait(self.z_walk, "thesis", step_width=w)
             self._replan_every = 1.0 / p.feedback_rate
+        #: Speed commands (issue 11): each walking step's period by case I for the commanded speed.
+        self.speed_profile = SpeedProfile(p.speed_profile) if p.speed_profile is not None else None
+        if self.speed_profile is not None:
+            base = robot.stepping_limits if robot.stepping_limits is not None else SteppingLimits()
+            self._speed_limits = replace(base, period_bounds=p.speed_period_bounds)
         self.walk_start_x: float | None = None
         self.status = ControllerStatus(stance=self.stance)
         self._command = JointCommand(cfg.q[7:].copy(), self._scale.copy())
@@ -373,6 +378,9 @@ class WalkingController:
 
     def _begin_step(self, t: float, com: np.ndarray, vcom: np.ndarray) -> None:
         p = self.params
+        if self.speed_profile is not None and self.step_records:
+            prev = self.step_records[-1]  # its measured speed: CoM x advance over its duration
+            prev["measured_speed"] = (float(com[0]) - prev["com"][0]) / max(t - prev["t0"], 1e-9)
         if self.step_index >= 0:
             self.stance = _other(self.stance)
         self.step_index += 1
@@ -383,6 +391,7 @@ class WalkingController:
         self.z_ref = self.z_walk if p.constant_height else float(com[2])
         is_stop = p.stop and k >= p.steps
         plan: Any
+        speed_cmd: Any = None
         if is_stop:
             fwd = (
                 p.single_support_length + p.step_length
@@ -408,6 +417,8 @@ class WalkingController:
             self.phase = Phase.STOP_SINGLE
         elif p.replan or self.master_plan is None:
             gait = self.walk_gait
+            if self.speed_profile is not None:
+                speed_cmd, gait = self._speed_gait(t, com, vcom, stance_xy)
             if not p.replan:
                 gait = GaitParameters(**{**_gait_kwargs(gait), "n_preview": max(p.steps, 1)})
             if self.turning:
@@ -458,10 +469,33 @@ class WalkingController:
             "landing": None,
             "touchdown": None,
         }
+        if self.speed_profile is not None and not is_stop and speed_cmd is not None:
+            record["commanded_speed"] = speed_cmd.speed
+            record["period"] = float(self.reference.duration)
+            record["period_exact"] = bool(speed_cmd.exact)
         if self.turning:
             record["heading"] = self.heading[self.stance]
             record["landing_yaw"] = self.heading[_other(self.stance)]
         self.step_records.append(record)
+
+    def _speed_gait(
+        self, t: float, com: np.ndarray, vcom: np.ndarray, stance_xy: np.ndarray
+    ) -> tuple[Any, GaitParameters]:
+        """The commanded speed's step: its period T by case I (2.31) from the CoM and the stance
+        ZMP now (:func:`lipm_opt.feedback.period_for_speed`, within the stepping limits' period
+        bounds, rounded to 10 ms so that the planner's cached maps stay few) and the gait of the
+        step, foot advance d = vT (Δx = vT - d_ss), planned by the thesis policy."""
+        assert self.speed_profile is not None
+        g = self.walk_gait
+        v = self.speed_profile.speed(t - self.t_first_step)
+        cmd = period_for_speed(
+            g, v, self._speed_limits, float(com[0]), float(vcom[0]), float(stance_xy[0])
+        )
+        lo, hi = self._speed_limits.period_bounds
+        period = min(max(round(cmd.period, 2), lo), hi)
+        dx = cmd.speed * period - g.single_support_length
+        kw = {**_gait_kwargs(g), "period": period, "step_length": dx, "velocity_policy": "thesis"}
+        return cmd, GaitParameters(**kw)
 
     def _capture_error(
         self, t: float, com: np.ndarray, vcom: np.ndarray

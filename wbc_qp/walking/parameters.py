@@ -108,6 +108,15 @@ class WalkingParameters:
         [0, 1]: a replan is made only when the measured capture point leaves the reference's by
         more than this fraction of the stance foot's half-length (x) / half-width (y), the error
         the stabilizer's ankle strategy absorbs (:meth:`WalkingController._replan`).
+    Speed commands (beyond the thesis, issue 11)
+        ``speed_profile``: None, or (time [s], speed [m/s]) pairs (a
+        :class:`lipm_opt.feedback.SpeedProfile` is accepted and stored as its pairs), linear in
+        between, time counted from the first step's start: each walking step's period T is
+        chosen at its start by case I (2.31, :func:`lipm_opt.feedback.period_for_speed`) for
+        the commanded speed within ``speed_period_bounds`` (T_min, T_max) [s] (the least
+        residual in that window when no root lies in it, reported per step as
+        ``period_exact``), and its foot advance is d = vT (Δx = vT - d_ss); ``period`` is the
+        period of the steps commanded to stand (|v| < 0.02 m/s).
     Base state
         ``base_state`` ``"truth"`` (the plant's base pose and velocity, as a simulator gives them)
         or ``"estimated"`` (:class:`wbc_qp.walking.BaseStateEstimator`: IMU orientation and
@@ -136,6 +145,8 @@ class WalkingParameters:
     feedback_rate: float = 0.0
     feedback_free_time: bool = False
     feedback_deadband: float = 0.25
+    speed_profile: tuple[tuple[float, float], ...] | None = None
+    speed_period_bounds: tuple[float, float] = (0.6, 1.5)
     base_state: str = "truth"
     base_angular_velocity: str = "gyro"
     step_length_bounds: tuple[float, float] | None = None
@@ -219,6 +230,8 @@ class WalkingParameters:
         check_number("touchdown_force", self.touchdown_force, 0.0, 1000.0, "N")
         check_number("feedback_rate", self.feedback_rate, 0.0, self.control_rate, "Hz")
         check_number("feedback_deadband", self.feedback_deadband, 0.0, 1.0)
+        if self.speed_profile is not None:
+            self._check_speed_profile()
         if self.feedback_rate > 0.0 and (not self.replan or self.turn_per_step != 0.0):
             raise WalkingParameterError(
                 "feedback_rate must be 0 with replan False or a turning walk (feedback stepping "
@@ -273,6 +286,39 @@ class WalkingParameters:
             self.wbc_parameters()
         except ValueError as exc:  # e.g. gain_time: K δt < 2 for every WBC gain K
             raise WalkingParameterError(str(exc)) from exc
+
+    def _check_speed_profile(self) -> None:
+        from lipm_opt.errors import InvalidParameterError
+        from lipm_opt.feedback import SpeedProfile
+
+        sp = self.speed_profile
+        try:
+            prof = sp if isinstance(sp, SpeedProfile) else SpeedProfile(sp, "speed_profile")  # type: ignore[arg-type]
+        except (InvalidParameterError, TypeError) as exc:
+            raise WalkingParameterError(
+                "speed_profile must be None or (time [s], speed [m/s]) pairs, times >= 0 strictly "
+                f"increasing, speeds in [-10, 10] m/s, got {sp!r}"
+            ) from exc
+        object.__setattr__(
+            self, "speed_profile", tuple(zip(prof.times.tolist(), prof.speeds.tolist(), strict=True))
+        )
+        b = self.speed_period_bounds
+        ok = isinstance(b, tuple | list) and len(b) == 2
+        if (
+            not ok
+            or not all(isinstance(v, int | float) and math.isfinite(v) for v in b)
+            or not (0.2 <= b[0] <= b[1] <= 5.0)
+        ):
+            raise WalkingParameterError(
+                f"speed_period_bounds must be (T_min, T_max) with 0.2 <= T_min <= T_max <= 5 [s], "
+                f"got {b!r}"
+            )
+        object.__setattr__(self, "speed_period_bounds", (float(b[0]), float(b[1])))
+        if self.feedback_rate > 0.0 or self.turn_per_step != 0.0 or not self.replan:
+            raise WalkingParameterError(
+                "speed_profile needs feedback_rate 0, turn_per_step 0 and replan True (each step "
+                f"is timed at its start), got {sp!r}"
+            )
 
     def gait(
         self, com_height: float, policy: str | None = None, step_width: float | None = None
