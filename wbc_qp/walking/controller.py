@@ -13,6 +13,10 @@
    :func:`lipm_opt.plan_step` (``thesis`` or ``measured`` velocity policy), or one plan of all
    steps (``replan=False``, section 5.1); turning steps in the stance heading
    (:func:`lipm_opt.replan.plan_in_heading`); the stop step by :func:`lipm_opt.plan_stop`;
+   with ``speed_profile`` each step's period by case I for the commanded speed
+   (:meth:`WalkingController._speed_gait`); with ``feedback_rate`` (feedback stepping, issue 11)
+   the step starts on the nominal (thesis) design and is replanned during its single support
+   when the measured capture point leaves the ankle's dead zone (:meth:`WalkingController._replan`);
 5. **stabilizer** (4.10, corrected sign; WALKING_NOTES 1): ``ẋ_c = ẋ_ref + k_x e_xc - k_zx e_zx``
    plus this project's CoM velocity damping ``k_v (ẋ_ref - ẋ_c)``;
 6. **whole-body control** (4.12): :class:`~wbc_qp.WholeBodyController` (QP or pseudo-inverse),
