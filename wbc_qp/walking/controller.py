@@ -13,6 +13,10 @@
    :func:`lipm_opt.plan_step` (``thesis`` or ``measured`` velocity policy), or one plan of all
    steps (``replan=False``, section 5.1); turning steps in the stance heading
    (:func:`lipm_opt.replan.plan_in_heading`); the stop step by :func:`lipm_opt.plan_stop`;
+   with ``speed_profile`` each step's period by case I for the commanded speed
+   (:meth:`WalkingController._speed_gait`); with ``feedback_rate`` (feedback stepping, issue 11)
+   the step starts on the nominal (thesis) design and is replanned during its single support
+   when the measured capture point leaves the ankle's dead zone (:meth:`WalkingController._replan`);
 5. **stabilizer** (4.10, corrected sign; WALKING_NOTES 1): ``ẋ_c = ẋ_ref + k_x e_xc - k_zx e_zx``
    plus this project's CoM velocity damping ``k_v (ẋ_ref - ẋ_c)``;
 6. **whole-body control** (4.12): :class:`~wbc_qp.WholeBodyController` (QP or pseudo-inverse),
@@ -38,7 +42,7 @@ import pinocchio as pin
 
 from lipm_opt import GaitParameters, StepPlan, plan_step, plan_stop, quintic_swing
 from lipm_opt.errors import MAX_POSITION, InvalidParameterError, PlanningError
-from lipm_opt.feedback import Replanner, SteppingLimits
+from lipm_opt.feedback import Replanner, SpeedProfile, SteppingLimits, period_for_speed
 from lipm_opt.reference import LipmReference, hold_reference, start_reference
 from lipm_opt.replan import HeadingPlan, plan_in_heading
 
@@ -222,10 +226,26 @@ class WalkingController:
         #: Replans made / replans whose plan could not meet the boundedness condition in bounds.
         self.replans = 0
         self.replans_infeasible = 0
+        #: Feedback checks of the capture point (replans are made only outside the dead zone).
+        self.replan_checks = 0
+        #: Dead zone (x, y) [m] of the capture-point error per stance foot (see _replan).
+        self._deadband = {
+            s: (
+                p.feedback_deadband * 0.5 * (robot.feet[s].x_max - robot.feet[s].x_min),
+                p.feedback_deadband * 0.5 * (robot.feet[s].y_max - robot.feet[s].y_min),
+            )
+            for s in SIDES
+        }
         if p.feedback_rate > 0.0:
             limits = robot.stepping_limits if robot.stepping_limits is not None else SteppingLimits()
             self._replanner = Replanner(self.walk_gait, limits)
+            self._nominal_gait = p.gait(self.z_walk, "thesis", step_width=w)
             self._replan_every = 1.0 / p.feedback_rate
+        #: Speed commands (issue 11): each walking step's period by case I for the commanded speed.
+        self.speed_profile = SpeedProfile(p.speed_profile) if p.speed_profile is not None else None
+        if self.speed_profile is not None:
+            base = robot.stepping_limits if robot.stepping_limits is not None else SteppingLimits()
+            self._speed_limits = replace(base, period_bounds=p.speed_period_bounds)
         self.walk_start_x: float | None = None
         self.status = ControllerStatus(stance=self.stance)
         self._command = JointCommand(cfg.q[7:].copy(), self._scale.copy())
@@ -387,6 +407,9 @@ class WalkingController:
 
     def _begin_step(self, t: float, com: np.ndarray, vcom: np.ndarray) -> None:
         p = self.params
+        if self.speed_profile is not None and self.step_records:
+            prev = self.step_records[-1]  # its measured speed: CoM x advance over its duration
+            prev["measured_speed"] = (float(com[0]) - prev["com"][0]) / max(t - prev["t0"], 1e-9)
         if self.step_index >= 0:
             self.stance = _other(self.stance)
         self.step_index += 1
@@ -409,6 +432,7 @@ class WalkingController:
         walk_gait, stop_gait = self._gaits
         is_stop = p.stop and k >= p.steps
         plan: Any
+        speed_cmd: Any = None
         if is_stop:
             fwd = (
                 p.single_support_length + p.step_length
@@ -434,11 +458,20 @@ class WalkingController:
             self.phase = Phase.STOP_SINGLE
         elif p.replan or self.master_plan is None:
             gait = walk_gait
+            if self.speed_profile is not None:
+                speed_cmd, gait = self._speed_gait(t, com, vcom, stance_xy)
+                if p.ground_adaptation:
+                    gait = replace(gait, landing_height=land_z)
             if not p.replan:
                 gait = GaitParameters(**{**_gait_kwargs(gait), "n_preview": max(p.steps, 1)})
             if self.turning:
                 plan = self._plan_turned(t, com, vcom, stance_xy, swing_xyz)
             else:
+                if self._replanner is not None:
+                    # Feedback stepping: the step starts on the nominal design (the thesis
+                    # policy); the measurement enters through the capture point's error outside
+                    # the ankle's dead zone, by the replan of this same tick (see _replan).
+                    gait = self._nominal_gait
                 plan = plan_step(gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t)
             if not p.replan:
                 self.master_plan = plan
@@ -457,7 +490,7 @@ class WalkingController:
         #: End of the current step (its double support) [s].
         self.step_end = t + self.reference.duration
         self._stance_zmp = stance_xy
-        self._next_replan = t + self._replan_every if self.phase == Phase.SINGLE else math.inf
+        self._next_replan = t if self.phase == Phase.SINGLE and self._replanner else math.inf
         if self.walk_start_x is None:
             self.walk_start_x = float(com[0])
         shift = (
@@ -479,24 +512,79 @@ class WalkingController:
             "landing": None,
             "touchdown": None,
         }
+        if self.speed_profile is not None and not is_stop and speed_cmd is not None:
+            record["commanded_speed"] = speed_cmd.speed
+            record["period"] = float(self.reference.duration)
+            record["period_exact"] = bool(speed_cmd.exact)
         if self.turning:
             record["heading"] = self.heading[self.stance]
             record["landing_yaw"] = self.heading[_other(self.stance)]
         self.step_records.append(record)
 
+    def _speed_gait(
+        self, t: float, com: np.ndarray, vcom: np.ndarray, stance_xy: np.ndarray
+    ) -> tuple[Any, GaitParameters]:
+        """The commanded speed's step: its period T by case I (2.31) from the CoM and the stance
+        ZMP now (:func:`lipm_opt.feedback.period_for_speed`, within the stepping limits' period
+        bounds, rounded to 10 ms so that the planner's cached maps stay few) and the gait of the
+        step, foot advance d = vT (Δx = vT - d_ss), planned by the thesis policy."""
+        assert self.speed_profile is not None
+        g = self.walk_gait
+        v = self.speed_profile.speed(t - self.t_first_step)
+        cmd = period_for_speed(
+            g, v, self._speed_limits, float(com[0]), float(vcom[0]), float(stance_xy[0])
+        )
+        lo, hi = self._speed_limits.period_bounds
+        period = min(max(round(cmd.period, 2), lo), hi)
+        dx = cmd.speed * period - g.single_support_length
+        kw = {**_gait_kwargs(g), "period": period, "step_length": dx, "velocity_policy": "thesis"}
+        return cmd, GaitParameters(**kw)
+
+    def _capture_error(
+        self, t: float, com: np.ndarray, vcom: np.ndarray
+    ) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
+        """The reference CoM (x, y) [m] and velocity [m/s] at t, and the measured capture point's
+        error x_u,measured - x_u,ref [m] per axis outside the dead zone (:meth:`_replan`)."""
+        c_ref, cv_ref, _ = self.reference.com(t)
+        (rx, ry), (rvx, rvy) = c_ref[0].tolist(), cv_ref[0].tolist()
+        w = self.omega
+        (mx, my, _), (mvx, mvy, _) = com.tolist(), vcom.tolist()
+        dx, dy = self._deadband[self.stance]
+        ex = mx + mvx / w - (rx + rvx / w)
+        ey = my + mvy / w - (ry + rvy / w)
+        ex = math.copysign(max(abs(ex) - dx, 0.0), ex)
+        ey = math.copysign(max(abs(ey) - dy, 0.0), ey)
+        return (rx, ry), (rvx, rvy), (ex, ey)
+
     def _replan(self, t: float, com: np.ndarray, vcom: np.ndarray) -> None:
-        """Feedback stepping: the rest of the current step replanned from the measured CoM (the
-        landing, and with ``feedback_free_time`` the touchdown time; the swing retargeted from its
-        reference's position, velocity and acceleration now)."""
+        """Feedback stepping: the rest of the current step replanned when the measured capture
+        point leaves the dead zone that the stance ankle handles (the landing, and with
+        ``feedback_free_time`` the touchdown time; the swing retargeted from its reference's
+        position, velocity and acceleration now).
+
+        The stabilizer (4.10) tracks the reference CoM by moving the ZMP inside the stance foot
+        (the ankle strategy); replanning from the raw measured state would re-anchor that
+        reference every tick, leaving the stabilizer nothing to correct, and amplify the
+        measurement's ringing by the step gain (≈ e^{ωτ}, about 36 at τ = 0.9 s). So the replan
+        starts from the reference's own state with its unstable component x_u = x_c + ẋ_c/ω
+        moved by the part of the error e = x_u,measured - x_u,ref outside the dead zone
+        ±``feedback_deadband`` x the stance foot's half-extent per axis (the reference CoM
+        position stays continuous, its velocity jumps by ω times that part). Inside the dead
+        zone no replan is made (the plan, consistent with the boundedness condition, stays)."""
         assert self._replanner is not None
         self._next_replan += self._replan_every
         remaining = self.touchdown_time - t
         if remaining <= self._replanner.limits.min_remaining_time:
             return  # too close to touchdown: the landing stays
+        self.replan_checks += 1
+        (rx, ry), (rvx, rvy), (ex, ey) = self._capture_error(t, com, vcom)
+        if ex == 0.0 and ey == 0.0:
+            return
+        w = self.omega
         sp, sv, sa = self.swing.evaluate(t)
         plan = self._replanner.replan(
-            t, com[:2], vcom[:2], self.reference.zmp(t)[0], self._stance_zmp, self.stance,
-            remaining, t - self.step_t0, sp[0], sv[0], sa[0],
+            t, (rx, ry), (rvx + w * ex, rvy + w * ey), self.reference.zmp(t)[0], self._stance_zmp,
+            self.stance, remaining, t - self.step_t0, sp[0], sv[0], sa[0],
             free_time=self.params.feedback_free_time,
         )  # fmt: skip
         self.replans += 1
