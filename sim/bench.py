@@ -84,6 +84,7 @@ def format_table(results: list[dict[str, Any]]) -> str:
         p = r["parameters"]
         ctrl = p["controller"] + (f"/{p['qp_solver']}" if p["controller"] == "qp" else "")
         ctrl += "+zmp" if p.get("zmp_constraint") else ""
+        ctrl += "+fb" if p.get("feedback_rate") else ""
         if r["fell"]:
             fell = f"yes, {r['fall_time']:.2f} s ({r['fall_cause'].split(':')[0]})"
         else:

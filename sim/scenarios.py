@@ -28,7 +28,11 @@ feet keep their measured pose, the CoM height follows the support);
 right foot): without it the measured ZMP leaves the support and the walk falls in step 3, with it
 the walk finishes. (Issue 10's search, 6-step walks, pushes at step 3 mid single support: of 12
 pushes of 100-300 N along ±x, ±y this is the one whose outcome the constraint changes; up to
-150 N both stand, at 300 N both fall.)
+150 N both stand, at 300 N both fall.) ``feedback_push``: both controllers with and without
+feedback stepping (50 Hz, ``feedback_rate``) under a 225 N push toward +x in step 3 (the
+pseudo-inverse falls without it and walks with it; the QP, with its drive-speed limits, walks
+either way); ``speed_profile``: a commanded speed 0 -> 0.5 -> 0.1 -> 0 m/s, each step's period
+chosen by case I for it.
 
 ``--quick`` shortens every scenario (see :func:`scenarios`) so that the table runs in minutes.
 """
@@ -177,10 +181,37 @@ _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]]
         {},
         ("qp", "qp+zmp"),
     ),
+    (
+        "feedback_push",
+        "defaults, 225 N push toward +x for 0.1 s in step 3, feedback stepping off / 50 Hz",
+        "-",
+        6,
+        6,
+        {},
+        ("pinv", "pinv+fb", "qp", "qp+fb"),
+    ),
+    (
+        "speed_profile",
+        "defaults, speed 0 -> 0.5 -> 0.1 -> 0 m/s (0, 2, 8, 12 s), periods by case I",
+        "- (4.3.1.1 case I)",
+        18,
+        18,
+        {"speed_profile": ((0.0, 0.0), (2.0, 0.5), (8.0, 0.1), (12.0, 0.0))},
+        ("pinv", "qp"),
+    ),
 )
 
 #: The push of a scenario (by name), 1-based step, at a fraction of its single support.
-_PUSHES: dict[str, Push] = {"zmp_push": Push(200.0, "-y", 0.1, 3, 0.5)}
+_PUSHES: dict[str, Push] = {
+    "zmp_push": Push(200.0, "-y", 0.1, 3, 0.5),
+    "feedback_push": Push(225.0, "x", 0.1, 3, 0.5),
+}
+#: Controller variants of a row: ``"qp+zmp"`` the QP with the soft ZMP constraint, ``"+fb"``
+#: with feedback stepping at 50 Hz.
+_VARIANTS: dict[str, dict[str, object]] = {
+    "zmp": {"zmp_constraint": True},
+    "fb": {"feedback_rate": 50.0},
+}
 
 
 def _turn_text(turn: float, steps: int) -> str:
@@ -205,7 +236,8 @@ def scenarios(quick: bool = False, base: WalkParameters | None = None) -> list[S
         turn = overrides.get("turn_per_step")
         text = f"{desc} {_turn_text(float(turn), n)}" if isinstance(turn, float) else desc
         for ctrl in controllers:
-            zmp = {"zmp_constraint": True} if ctrl == "qp+zmp" else {}
-            params = replace(base, steps=n, controller=ctrl.split("+")[0], **overrides, **zmp)
+            name_ctrl, *variants = ctrl.split("+")
+            extra = {k: v for var in variants for k, v in _VARIANTS[var].items()}
+            params = replace(base, steps=n, controller=name_ctrl, **overrides, **extra)
             rows.append(Scenario(name, text, thesis, params, _PUSHES.get(name)))
     return rows

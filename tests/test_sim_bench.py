@@ -85,4 +85,4 @@ def test_zmp_push_rows_compare_the_qp_with_and_without_the_zmp_constraint() -> N
         assert s.push is not None and (s.push.force, s.push.direction, s.push.step) == (200.0, "-y", 3)
         assert s.push.step <= s.params.steps
         assert replace(s.params, zmp_constraint=False) == rows[0].params
-    assert all(s.push is None for s in scenarios() if s.name != "zmp_push")
+    assert all(s.push is None for s in scenarios() if s.name not in ("zmp_push", "feedback_push"))

@@ -43,9 +43,11 @@ def ode_check(plan, omega: float, t_end: float) -> float:
 
 
 def pushed_walk(feedback: bool):
-    """6 steps of the bundled legs, 200 N for 0.1 s in +x at mid single support of step 3."""
+    """6 steps of the bundled legs with the pseudo-inverse, 200 N for 0.1 s in +x at mid single
+    support of step 3 (with the QP's drive-speed limits the QP survives this push either way)."""
     kw = {"feedback_rate": 50.0} if feedback else {}
-    ps = PushSimulation(walk_parameters("legs", steps=6, **kw), Push(force=200.0, direction="x"))
+    params = walk_parameters("legs", steps=6, controller="pinv", **kw)
+    ps = PushSimulation(params, Push(force=200.0, direction="x"))
     ctrl = ps.walk.controller
     seen: list[dict] = []
     if feedback:
