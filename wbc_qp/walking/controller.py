@@ -58,7 +58,7 @@ from .parameters import (
     walk_reach,
 )
 from .phases import Phase
-from .sensing import feet_zmp_floats
+from .sensing import measured_feet_zmp
 from .support import support_margins
 from .types import ControllerStatus, JointCommand, Measurement, WalkingRobot
 
@@ -760,12 +760,8 @@ class WalkingController:
             raise ControllerError("measurement: non-finite state")
         com, vcom = self._kinematics(q, v)
         cfg = self._config
-        rot, pos = cfg.sole_rotation, cfg.sole_position
-        fz_l, fz_r, c_left, c_right, zx, zy = feet_zmp_floats(
-            np.asarray(meas.foot_wrenches, dtype=float).tolist(),
-            (rot["left"].tolist(), rot["right"].tolist()),
-            (pos["left"].tolist(), pos["right"].tolist()),
-            p.contact_threshold,
+        fz_l, fz_r, c_left, c_right, zx, zy = measured_feet_zmp(
+            meas.foot_wrenches, cfg.sole_rotation, cfg.sole_position, p.contact_threshold
         )
         contact = np.array((c_left, c_right))
         if c_left or c_right:
@@ -875,8 +871,8 @@ class WalkingController:
         self._command = JointCommand(q_ref, self._scale_out)
 
         # --- support margins of the raw and filtered ZMP
-        margin, margin_f = support_margins(
-            (self._corners_xy(0), self._corners_xy(1)),
+        margin, margin_f = support_margins(  # (corners of the feet in contact only)
+            (self._corners_xy(0) if c_left else [], self._corners_xy(1) if c_right else []),
             (c_left, c_right),
             [zmp_raw.tolist(), zmp_f.tolist()],
         )

@@ -26,7 +26,7 @@ from ..stabilizer import ZmpLowPass
 from .controller import ControllerError
 from .parameters import SIDES, WalkingParameterError, check_number
 from .phases import Phase
-from .sensing import feet_zmp_floats
+from .sensing import measured_feet_zmp
 from .support import support_margins
 from .types import ControllerStatus, JointCommand, Measurement, WalkingRobot
 
@@ -116,11 +116,8 @@ class HoldController:
         com, vcom, q = self._measure_com(meas)
         cfg = self.config
         rot, pos = cfg.sole_rotation, cfg.sole_position
-        _, _, c_left, c_right, zx, zy = feet_zmp_floats(
-            np.asarray(meas.foot_wrenches, dtype=float).tolist(),
-            (rot["left"].tolist(), rot["right"].tolist()),
-            (pos["left"].tolist(), pos["right"].tolist()),
-            self.contact_threshold,
+        _, _, c_left, c_right, zx, zy = measured_feet_zmp(
+            meas.foot_wrenches, rot, pos, self.contact_threshold
         )
         if c_left or c_right:
             zmp_raw = np.array((zx, zy))

@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["FootZmp", "feet_zmp", "feet_zmp_floats"]
+__all__ = ["FootZmp", "feet_zmp", "feet_zmp_floats", "measured_feet_zmp"]
 
 
 class FootZmp(NamedTuple):
@@ -80,3 +80,19 @@ def feet_zmp_floats(
         (pl, pr) = positions
         zx, zy = 0.5 * (pl[0] + pr[0]), 0.5 * (pl[1] + pr[1])
     return wrenches[0][2], wrenches[1][2], cl, cr, zx, zy
+
+
+def measured_feet_zmp(
+    wrenches: object,
+    sole_rotation: dict[str, np.ndarray],
+    sole_position: dict[str, np.ndarray],
+    threshold: float,
+) -> tuple[float, float, bool, bool, float, float]:
+    """:func:`feet_zmp_floats` of a measurement's foot wrenches (2, 6) and the soles' world
+    rotations and origins [m] by side (a :class:`~wbc_qp.configuration.Configuration`'s)."""
+    return feet_zmp_floats(
+        np.asarray(wrenches, dtype=float).tolist(),
+        (sole_rotation["left"].tolist(), sole_rotation["right"].tolist()),
+        (sole_position["left"].tolist(), sole_position["right"].tolist()),
+        threshold,
+    )
