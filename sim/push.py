@@ -51,7 +51,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from sim.walk import MAX_STEPS, WalkParameters, WalkReport, WalkSimulation, number_arg
+from sim.cli import number_arg
+from sim.walk import MAX_STEPS, WalkParameters, WalkReport, WalkSimulation
 from wbc_qp.walking import Phase
 
 __all__ = [

@@ -87,6 +87,7 @@ import mujoco
 import numpy as np
 
 from lipm_opt.reference import LipmReference, hold_reference, start_reference
+from sim.cli import number_arg
 from sim.episode import Episode, Hook
 from sim.imu import ImuNoise
 from sim.monitor import FallCause, FallMonitor
@@ -563,23 +564,6 @@ def run_walk(
 
 
 # ---------------------------------------------------------------------------------------- CLI
-def number_arg(
-    kind: type,
-    name: str,
-    low: float | None = None,
-    high: float | None = None,
-    unit: str = "",
-    *,
-    open_low: bool = False,
-    open_high: bool = False,
-) -> Any:
-    """An argparse ``type`` that converts to ``kind``, checks the range and names the option in its
-    error (:func:`sim.cli.number_arg`)."""
-    from sim.cli import number_arg as checked
-
-    return checked(kind, name, low, high, unit, open_low=open_low, open_high=open_high)
-
-
 #: The largest ``--seed`` (numpy's generators take any non-negative integer; 2**32 - 1 keeps the
 #: JSON portable).
 MAX_SEED = 2**32 - 1

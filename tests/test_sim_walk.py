@@ -14,8 +14,8 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from _reference import scipy_hull_margin
 from scipy.integrate import solve_ivp
-from scipy.spatial import ConvexHull
 
 from sim.__main__ import main as sim_main
 from sim.walk import (
@@ -223,17 +223,6 @@ def test_parameters_rejected(kwargs: dict[str, object], name: str) -> None:
 
 
 # ------------------------------------------------------------------------- geometry
-def _hull_margin(points: np.ndarray, p: np.ndarray) -> float:
-    hull = ConvexHull(points)
-    v = points[hull.vertices]
-    inside = bool(np.all(hull.equations[:, :2] @ p + hull.equations[:, 2] <= 0.0))
-    dist = []
-    for a, b in zip(v, np.roll(v, -1, axis=0), strict=True):
-        s = np.clip((p - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
-        dist.append(np.linalg.norm(a + s * (b - a) - p))
-    return min(dist) if inside else -min(dist)
-
-
 def test_polygon_margins_match_convex_hull() -> None:
     rng = np.random.default_rng(3)
     for k in (3, 4, 8, 11):
@@ -241,7 +230,7 @@ def test_polygon_margins_match_convex_hull() -> None:
             pts = rng.normal(size=(k, 2))
             q = rng.normal(size=(3, 2)) * 1.5
             got = polygon_margins(pts, q)
-            ref = [_hull_margin(pts, x) for x in q]
+            ref = [scipy_hull_margin(pts, x) for x in q]
             assert np.allclose(got, ref, atol=1e-12)
     assert polygon_margin(np.zeros((0, 2)), np.zeros(2)) == -math.inf
 
@@ -255,7 +244,7 @@ def test_rectangle_margins_match_general() -> None:
         c = rng.normal(size=2)
         box = (signs * rng.uniform(0.03, 0.2, 2)) @ rot.T + c
         q = c + rng.normal(size=(2, 2)) * 0.2
-        assert np.allclose(rectangle_margins(box, q), [_hull_margin(box, x) for x in q], atol=1e-12)
+        assert np.allclose(rectangle_margins(box, q), [scipy_hull_margin(box, x) for x in q], atol=1e-12)
 
 
 # ------------------------------------------------------------------------- references

@@ -6,22 +6,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial import ConvexHull
+from _reference import scipy_hull_margin
 
 from wbc_qp.walking.sensing import feet_zmp, feet_zmp_floats
 from wbc_qp.walking.support import hull_margins, polygon_margins
-
-
-def _hull_margin(points: np.ndarray, p: np.ndarray) -> float:
-    """Signed distance to the boundary of scipy's hull (positive inside)."""
-    hull = ConvexHull(points)
-    v = points[hull.vertices]
-    inside = bool(np.all(hull.equations[:, :2] @ p + hull.equations[:, 2] <= 0.0))
-    dist = []
-    for a, b in zip(v, np.roll(v, -1, axis=0), strict=True):
-        s = np.clip((p - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
-        dist.append(np.linalg.norm(a + s * (b - a) - p))
-    return min(dist) if inside else -min(dist)
 
 
 def _two_feet(rng: np.random.Generator) -> np.ndarray:
@@ -42,7 +30,7 @@ def test_hull_margins_match_scipy_hull_and_pairwise_form() -> None:
         pts = _two_feet(rng) if k % 2 else rng.normal(size=(8, 2))
         q = rng.normal(size=(2, 2)) * (0.15 if k % 2 else 1.5)
         got = hull_margins([tuple(p) for p in pts.tolist()], q.tolist())
-        ref = [_hull_margin(pts, x) for x in q]
+        ref = [scipy_hull_margin(pts, x) for x in q]
         assert np.allclose(got, ref, atol=1e-12)
         assert np.allclose(got, polygon_margins(pts, q), atol=1e-12)
 
