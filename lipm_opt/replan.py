@@ -68,7 +68,7 @@ from .errors import (
 )
 from .lipm import Lipm
 from .step_length import _cached_model, case2_model, solve_affine
-from .swing import SwingTrajectory, _make_swing, quintic_swing
+from .swing import MAX_CRUISE, SwingTrajectory, _make_swing, cruise_for_speed, quintic_swing
 from .zmp import PiecewiseZmp
 
 __all__ = [
@@ -118,6 +118,14 @@ class GaitParameters:
     """Lateral ZMP travel in single support [m], positive toward the swing side, in [-1, 1]."""
     swing_height: float = 0.05
     """Swing apex h_sw above the landing height [m], in [0, 1] (table 4.4)."""
+    swing_cruise: float = 0.0
+    """Fraction of the swing at constant horizontal speed [-], in [0, 0.9]
+    (:mod:`lipm_opt.swing`'s cruise variant; 0: the thesis' quintic). Used when
+    ``swing_speed_limit`` is None."""
+    swing_speed_limit: float | None = None
+    """Peak horizontal swing-foot speed [m/s] in (0, 10], or None: each swing's cruise fraction is
+    then :func:`lipm_opt.swing.cruise_for_speed` of its distance and duration (the quintic while
+    that stays within the limit)."""
     n_preview: int = 3
     """Number of planned steps n, in [1, 200] (only the first is executed)."""
     com_height: float = 0.59
@@ -204,6 +212,20 @@ class GaitParameters:
             "swing_height",
             check_range("swing_height", self.swing_height, 0.0, MAX_LENGTH, unit="m"),
         )
+        set_(
+            self,
+            "swing_cruise",
+            check_range("swing_cruise", self.swing_cruise, 0.0, MAX_CRUISE, unit="-"),
+        )
+        if self.swing_speed_limit is not None:
+            set_(
+                self,
+                "swing_speed_limit",
+                check_range(
+                    "swing_speed_limit", self.swing_speed_limit, 0.0, MAX_VELOCITY, low_open=True,
+                    unit="m/s",
+                ),
+            )  # fmt: skip
         set_(self, "n_preview", check_int("n_preview", self.n_preview, 1, MAX_STEPS))
         set_(self, "com_height", check_range("com_height", self.com_height, *HEIGHT_RANGE, unit="m"))
         set_(self, "gravity", check_range("gravity", self.gravity, *GRAVITY_RANGE, unit="m/s^2"))
@@ -263,6 +285,18 @@ class GaitParameters:
     def omega(self) -> float:
         """ω = sqrt(g / h_0) [1/s]."""
         return self._lip.omega  # type: ignore[attr-defined]
+
+    def cruise_for(self, start: object, landing: object, duration: float | None = None) -> float:
+        """Cruise fraction [-] of a swing from ``start`` to ``landing`` (x, y [m]; more entries
+        are ignored) in ``duration`` [s] (default T(1 - r)): ``swing_cruise``, or with a
+        ``swing_speed_limit`` :func:`lipm_opt.swing.cruise_for_speed` of its distance."""
+        if self.swing_speed_limit is None:
+            return self.swing_cruise
+        a = np.asarray(start, dtype=float).reshape(-1)
+        b = np.asarray(landing, dtype=float).reshape(-1)
+        dist = math.hypot(float(b[0] - a[0]), float(b[1] - a[1]))
+        dur = self.swing_duration if duration is None else duration
+        return cruise_for_speed(dist, dur, self.swing_speed_limit)
 
     @property
     def swing_duration(self) -> float:
@@ -557,8 +591,9 @@ def _swing_fast(
     z1 = start[2] if gait.landing_height is None else gait.landing_height
     zero = np.zeros(3)
     return _make_swing(
-        np.array(start), landing, z1, z1 + gait.swing_height, t0, gait.swing_duration, zero, zero, y0, y1
-    )
+        np.array(start), landing, z1, z1 + gait.swing_height, t0, gait.swing_duration, zero, zero,
+        y0, y1, gait.cruise_for(start, landing),
+    )  # fmt: skip
 
 
 def _sides(first: str, n: int) -> tuple[str, ...]:
@@ -583,6 +618,7 @@ def _swing(
         start_yaw=y0,
         landing_yaw=y1,
         landing_height=gait.landing_height,
+        cruise=gait.cruise_for(start, landing),
     )
 
 
@@ -643,6 +679,7 @@ def _plan_free_period(
         start_yaw=y0,
         landing_yaw=y1,
         landing_height=gait.landing_height,
+        cruise=gait.cruise_for(start, sol.footholds[0], swing_duration),
     )
     return StepPlan(
         t0,

@@ -1,4 +1,4 @@
-"""Quintic swing-foot trajectory (4.3.1.2, tables 4.3 and 4.4).
+"""Quintic swing-foot trajectory (4.3.1.2, tables 4.3 and 4.4), and a cruise variant.
 
 x, y and yaw: one quintic over the swing [t_0, t_0 + T_sw], T_sw = T(1 - r), from the start
 (position, velocity, acceleration) to the landing point (the planned ZMP at the end of the step)
@@ -6,6 +6,17 @@ with zero velocity and acceleration. z: two quintics, up to the apex z_land + h_
 (zero velocity and acceleration there, table 4.4) and down to the landing height. After touchdown
 the foot stays at the landing point. Coefficients come from the CasADi-derived quintic
 (:func:`lipm_opt.splines.quintic_matrix`).
+
+Cruise variant (not in the thesis; ``cruise`` c in (0, 0.9]): x, y and yaw run at a constant
+speed v_c over the middle fraction c of the swing, reached and left by quartic ramps of
+duration F T_sw each, F = (1 - c) / 2 (ramp up: from the start state to (v_c, 0 acceleration);
+ramp down: from (v_c, 0) to rest at the landing). For a start at rest the peak speed is
+v_c = 2 D / (T_sw (1 + c)) for a distance D, against 1.875 D / T_sw for the quintic (c = 0.5:
+1.33 D / T_sw, 29 % less), at a peak acceleration of 6 D / ((1 - c)(1 + c) T_sw²) (5.77 for the
+quintic; 8 at c = 0.5). A swing leg driven through viscous joint damping pays torque for speed
+rather than for acceleration, which is why fast gaits walk with it (``python -m sim walk``).
+z is the same two quintics. The trajectory is then four polynomial pieces, split at
+F T_sw, T_sw / 2 and (1 - F) T_sw, each expanded around its own start.
 """
 
 from __future__ import annotations
@@ -18,18 +29,43 @@ import numpy as np
 from .errors import check_finite, check_range, check_times, check_vector, scalar_time
 from .splines import quintic_matrix
 
-__all__ = ["SwingTrajectory", "quintic_swing"]
+__all__ = ["MAX_AUTO_CRUISE", "MAX_CRUISE", "SwingTrajectory", "cruise_for_speed", "quintic_swing"]
+
+#: Largest cruise fraction of the swing [-] (ramps of 5 % of the swing each).
+MAX_CRUISE = 0.9
+#: Largest cruise fraction :func:`cruise_for_speed` chooses [-] (peak acceleration 9.4 D / T_sw²).
+MAX_AUTO_CRUISE = 0.6
+#: Quintic peak speed over the mean speed D / T_sw (table 4.3 from rest: 15/8).
+QUINTIC_PEAK = 1.875
+
+
+def cruise_for_speed(distance: float, duration: float, speed_limit: float) -> float:
+    """The cruise fraction c [-] that keeps a swing of ``distance`` D [m] in ``duration`` T_sw
+    [s], from rest, at or below ``speed_limit`` [m/s] (module docstring).
+
+    0 (the thesis' quintic) when its peak 1.875 D / T_sw is within the limit; else the c at which
+    the cruise peak 2 D / (T_sw (1 + c)) equals the limit, at least 1/15 (where the cruise peak
+    equals the quintic's) and at most :data:`MAX_AUTO_CRUISE` (beyond, the ramps' acceleration
+    grows as 1 / (1 - c)); the swing is then faster than the limit, by design of the gait.
+    """
+    if QUINTIC_PEAK * distance <= speed_limit * duration:
+        return 0.0
+    c = 2.0 * distance / (duration * speed_limit) - 1.0
+    return min(MAX_AUTO_CRUISE, max(1.0 / 15.0, c))
 
 
 class SwingTrajectory:
     """Swing foot position (x, y, z) and yaw over absolute time; hold the landing after touchdown.
 
-    Internally a table of two columns (first and second half of the swing, each in its own local
-    time) holding, for each power k = 0..5, the coefficients of 12 channels: (x, y, z, yaw) for
-    the position, velocity and acceleration.
+    Internally a table of one column per polynomial piece (two halves of the swing for the
+    quintic, four pieces for the cruise variant; each piece in its own local time) holding, for
+    each power k = 0..5, the coefficients of 12 channels: (x, y, z, yaw) for the position,
+    velocity and acceleration. ``breaks`` are the pieces' start times from t0 [s].
     """
 
-    __slots__ = ("_cols", "_half", "_table", "duration", "landing", "landing_yaw", "start", "t0")
+    __slots__ = (
+        "_breaks", "_cols", "_half", "_table", "duration", "landing", "landing_yaw", "start", "t0",
+    )  # fmt: skip
 
     def __init__(
         self,
@@ -39,15 +75,34 @@ class SwingTrajectory:
         landing: np.ndarray,
         table: np.ndarray,
         landing_yaw: float,
+        breaks: tuple[float, ...] | None = None,
     ) -> None:
         self.t0 = t0
         self.duration = duration
         self.start = start
         self.landing = landing
         self.landing_yaw = landing_yaw
-        self._table = table  # (72, 2)
+        self._table = table  # (72, pieces)
         self._half = 0.5 * duration
+        #: Start of each piece after the first, from t0 [s] (None: the two halves).
+        self._breaks = None if breaks is None or len(breaks) <= 1 else tuple(breaks[1:])
         self._cols: list | None = None  # the table's coefficients as floats (scalar path)
+
+    def _piece(self, s: float) -> tuple[int, float]:
+        """(piece, local time) of a time s in [0, duration] from t0 [s]."""
+        br = self._breaks
+        if br is None:
+            piece = 1 if s > self._half else 0
+            return piece, s - self._half * piece
+        piece = 0
+        start = 0.0
+        for b in br:
+            if s > b:
+                piece += 1
+                start = b
+            else:
+                break
+        return piece, s - start
 
     @property
     def touchdown(self) -> float:
@@ -59,15 +114,18 @@ class SwingTrajectory:
         half = self._half
         ts = scalar_time(t, self.t0)
         if ts is not None:
-            s = min(max(ts - self.t0, 0.0), self.duration)
-            piece = 1 if s > half else 0
-            sl = s - half * piece
+            piece, sl = self._piece(min(max(ts - self.t0, 0.0), self.duration))
             tab = self._table[:, piece : piece + 1]
         else:
             tt = check_times(t, self.t0)
             s_arr = np.clip(tt - self.t0, 0.0, self.duration)
-            idx = (s_arr > half).astype(np.intp)
-            sl = s_arr - half * idx
+            if self._breaks is None:
+                idx = (s_arr > half).astype(np.intp)
+                sl = s_arr - half * idx
+            else:
+                starts = np.array((0.0, *self._breaks))
+                idx = np.searchsorted(starts[1:], s_arr, side="left").astype(np.intp)
+                sl = s_arr - starts[idx]
             tab = np.take(self._table, idx, axis=1)
         val = tab[60:72] * sl + tab[48:60]
         for k in (3, 2, 1, 0):
@@ -86,10 +144,7 @@ class SwingTrajectory:
                 [tuple(col[12 * k + i] for k in range(6)) for i in range(12)]
                 for col in self._table.T.tolist()
             ]
-        half = self._half
-        s = min(max(ts - self.t0, 0.0), self.duration)
-        piece = 1 if s > half else 0
-        sl = s - half * piece
+        piece, sl = self._piece(min(max(ts - self.t0, 0.0), self.duration))
         coefs = pieces[piece]
         out = []
         for i in channels:
@@ -129,8 +184,9 @@ def quintic_swing(
     start_yaw: float = 0.0,
     landing_yaw: float | None = None,
     landing_height: float | None = None,
+    cruise: float = 0.0,
 ) -> SwingTrajectory:
-    """Swing-foot trajectory of tables 4.3 and 4.4.
+    """Swing-foot trajectory of tables 4.3 and 4.4 (``cruise`` 0), or its cruise variant.
 
     Parameters
     ----------
@@ -152,6 +208,9 @@ def quintic_swing(
     landing_height:
         Landing z [m]; default the third entry of ``landing``, else the start z (flat ground,
         foot starting on it). The thesis uses 0.
+    cruise:
+        Fraction c of the swing at constant horizontal speed, in [0, 0.9] (module docstring);
+        0 is the thesis' quintic.
     """
     p0 = check_vector("start", start, 3)
     land = np.asarray(landing, dtype=float).reshape(-1)
@@ -171,8 +230,8 @@ def quintic_swing(
     else:
         z1 = float(land[2]) if land.shape[0] == 3 else float(p0[2])
     apex = z1 + h
-
-    return _make_swing(p0, land[:2], z1, apex, t0, dur, v0, a0, yaw0, yaw1)
+    c = check_range("cruise", cruise, 0.0, MAX_CRUISE, unit="-")
+    return _make_swing(p0, land[:2], z1, apex, t0, dur, v0, a0, yaw0, yaw1, c)
 
 
 @functools.lru_cache(maxsize=256)
@@ -189,12 +248,76 @@ def _swing_maps(duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     chain = [np.eye(6), deriv, deriv @ deriv]
     full = np.stack([d @ quintic_matrix(duration) for d in chain])
     half = np.stack([d @ quintic_matrix(0.5 * duration) for d in chain])
-    a = 0.5 * duration
+    return full, half, _taylor_shift(0.5 * duration)
+
+
+def _taylor_shift(a: float) -> np.ndarray:
+    """(6, 6) map re-expanding a quintic's coefficients around s = a (local time a [s])."""
     shift = np.zeros((6, 6))
     for k in range(6):
         for j in range(k, 6):
             shift[k, j] = math.comb(j, k) * a ** (j - k)
-    return full, half, shift
+    return shift
+
+
+def _cruise_breaks(duration: float, cruise: float) -> tuple[float, float, float, float]:
+    """Piece starts (0, F D, D / 2, (1 - F) D) [s] of the cruise variant, F = (1 - c) / 2."""
+    ramp = 0.5 * (1.0 - cruise) * duration
+    return (0.0, ramp, 0.5 * duration, duration - ramp)
+
+
+def _cruise_table(dur: float, values: np.ndarray, cruise: float) -> np.ndarray:
+    """(72, 4) table of the cruise variant (module docstring) from the 16 boundary values.
+
+    Ramp up, local s in [0, τ]: p0 + v0 s + a0 s²/2 + c3 s³ + c4 s⁴ with v(τ) = v_c, a(τ) = 0;
+    cruise: p1 + v_c s; ramp down: p2 + v_c s + e3 s³ + e4 s⁴ with e4 = v_c / (2 τ³),
+    e3 = -v_c / τ², which reaches rest at p2 + v_c τ / 2. Every coefficient is affine in v_c, and
+    v_c follows from the distance: land - p0 = d1(v_c) + v_c (D - 2 τ) + v_c τ / 2.
+    """
+    (x0, y0, z0, vx, vy, vz, ax, ay, az, lx, ly, z1, apex, yaw0, yaw1, _) = values
+    _, half, _ = _swing_maps(dur)
+    b = _cruise_breaks(dur, cruise)
+    tau = b[1]
+    cruise_time = dur - 2.0 * tau
+    table = np.zeros((6, 3, 4, 4))  # power, derivative, channel (x, y, z, yaw), piece
+    deriv = np.zeros((6, 6))
+    for k in range(5):
+        deriv[k, k + 1] = k + 1.0
+    chain = (np.eye(6), deriv, deriv @ deriv)
+    for ch, (p0, v0, a0, p_end) in zip(
+        (0, 1, 3), ((x0, vx, ax, lx), (y0, vy, ay, ly), (yaw0, 0.0, 0.0, yaw1)), strict=True
+    ):
+        # d1 = g0 + g1 v_c: the ramp-up distance, with c4 = -(v_c - v0 - a0 τ / 2) / (2 τ³) and
+        # c3 = (-a0 - 12 c4 τ²) / (6 τ).
+        def ramp_up(vc: float, p0: float = p0, v0: float = v0, a0: float = a0) -> np.ndarray:
+            c4 = -(vc - v0 - a0 * tau + 0.5 * a0 * tau) / (2.0 * tau**3)
+            c3 = (-a0 - 12.0 * c4 * tau**2) / (6.0 * tau)
+            return np.array([p0, v0, 0.5 * a0, c3, c4, 0.0])
+
+        def dist(c: np.ndarray) -> float:
+            return float(sum(c[k] * tau**k for k in range(1, 5)))
+
+        g0 = dist(ramp_up(0.0))
+        g1 = dist(ramp_up(1.0)) - g0
+        vc = (p_end - p0 - g0) / (g1 + cruise_time + 0.5 * tau)
+        up = ramp_up(vc)
+        p1 = p0 + dist(up)
+        pieces = (
+            up,
+            np.array([p1, vc, 0.0, 0.0, 0.0, 0.0]),
+            np.array([p1 + vc * (b[2] - tau), vc, 0.0, 0.0, 0.0, 0.0]),
+            np.array([p1 + vc * cruise_time, vc, 0.0, -vc / tau**2, vc / (2.0 * tau**3), 0.0]),
+        )
+        for j, c in enumerate(pieces):
+            for d in range(3):
+                table[:, d, ch, j] = chain[d] @ c
+    bz = np.array([[z0, apex], [vz, 0.0], [az, 0.0], [apex, z1], [0.0, 0.0], [0.0, 0.0]])
+    c_z = half @ bz  # (3 derivatives, 6 powers, 2 halves)
+    for j, (h, offset) in enumerate(((0, 0.0), (0, b[1]), (1, 0.0), (1, b[3] - b[2]))):
+        shift = _taylor_shift(offset)
+        for d in range(3):
+            table[:, d, 2, j] = shift @ c_z[d, :, h]
+    return table.reshape(72, 4)
 
 
 def _table_from_values(dur: float, values: np.ndarray) -> np.ndarray:
@@ -222,14 +345,18 @@ def _table_from_values(dur: float, values: np.ndarray) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=256)
-def _table_map(duration: float) -> np.ndarray:
-    """(144, 16) linear map from the boundary values to the flattened table, per duration [s].
+def _table_map(duration: float, cruise: float = 0.0) -> np.ndarray:
+    """(72 P, 16) linear map from the boundary values to the flattened table of P pieces, per
+    duration [s] and cruise fraction.
 
     Values: start (x, y, z), start velocity (3), start acceleration (3), landing (x, y), landing
     z, apex z, start yaw, landing yaw, unused. The table is linear in them, so the map is built
     column by column from unit values.
     """
-    cols = [_table_from_values(duration, np.eye(16)[j]).reshape(-1) for j in range(16)]
+    if cruise > 0.0:
+        cols = [_cruise_table(duration, np.eye(16)[j], cruise).reshape(-1) for j in range(16)]
+    else:
+        cols = [_table_from_values(duration, np.eye(16)[j]).reshape(-1) for j in range(16)]
     out = np.stack(cols, axis=1)
     out.setflags(write=False)
     return out
@@ -246,12 +373,16 @@ def _make_swing(
     a0: np.ndarray,
     yaw0: float,
     yaw1: float,
+    cruise: float = 0.0,
 ) -> SwingTrajectory:
     """Build the trajectory from validated values (no checks: internal fast path)."""
     values = np.array(
         [p0[0], p0[1], p0[2], v0[0], v0[1], v0[2], a0[0], a0[1], a0[2],
          land_xy[0], land_xy[1], z1, apex, yaw0, yaw1, 0.0]
     )  # fmt: skip
-    table = (_table_map(dur) @ values).reshape(72, 2)
     landing3 = np.array([land_xy[0], land_xy[1], z1])
+    if cruise > 0.0:
+        table = (_table_map(dur, cruise) @ values).reshape(72, 4)
+        return SwingTrajectory(t0, dur, p0, landing3, table, yaw1, _cruise_breaks(dur, cruise))
+    table = (_table_map(dur) @ values).reshape(72, 2)
     return SwingTrajectory(t0, dur, p0, landing3, table, yaw1)

@@ -87,6 +87,7 @@ import mujoco
 import numpy as np
 
 from lipm_opt.reference import LipmReference, hold_reference, start_reference
+from lipm_opt.swing import MAX_CRUISE
 from sim.cli import number_arg
 from sim.episode import Episode, Hook
 from sim.imu import ImuNoise
@@ -109,7 +110,7 @@ from wbc_qp.walking import (
     rectangle_margins,
 )
 from wbc_qp.walking.parameters import MAX_STEPS
-from wbc_qp.walking.stepping import stepping_limits
+from wbc_qp.walking.stepping import stepping_limits, swing_speed
 
 __all__ = [
     "MAX_TURN_PER_STEP",
@@ -273,7 +274,8 @@ class WalkReport:
             f"z_ref {'constant' if p.constant_height else 'reset per step'}, {p.control_rate:g} Hz",
             f"  steps                {self.steps_completed} / {p.steps} completed; {status}",
             f"  distance             {f('distance', 1.0, '.3f')} m forward, mean speed "
-            f"{f('mean_speed', 1.0, '.3f')} m/s, mean step {f('mean_step_length', 1.0, '.3f')} m",
+            f"{f('mean_speed', 1.0, '.3f')} m/s (steady {f('steady_speed', 1.0, '.3f')} m/s), "
+            f"mean step {f('mean_step_length', 1.0, '.3f')} m",
             f"  CoM RMS error        xy {f('com_rms_xy', mm)} mm, z {f('com_rms_z', mm)} mm",
             f"  ZMP RMS error        xy {f('zmp_rms_xy', mm)} mm (filtered), "
             f"raw {f('zmp_rms_xy_raw', mm)} mm",
@@ -320,6 +322,22 @@ class WalkReport:
         return "\n".join(rows)
 
 
+#: Walking steps left out at the start of :func:`steady_speed` (the acceleration from rest).
+STEADY_SKIP = 2
+
+
+def steady_speed(records: list[dict[str, Any]]) -> float:
+    """Steady forward speed [m/s] of a walk's step records: the CoM's x advance from the start
+    of step :data:`STEADY_SKIP` to the start of the last walking step completed, over the time
+    between them (start and stop excluded). NaN with fewer than STEADY_SKIP + 2 walking steps
+    started (one full step in the window)."""
+    walking = [r for r in records if not r["stop"]]
+    if len(walking) < STEADY_SKIP + 2:
+        return math.nan
+    a, b = walking[STEADY_SKIP], walking[-1]
+    return (b["com"][0] - a["com"][0]) / (b["t0"] - a["t0"])
+
+
 def _jsonable(x: Any) -> Any:
     if isinstance(x, dict):
         return {k: _jsonable(v) for k, v in x.items()}
@@ -342,8 +360,8 @@ def walking_robot(desc: Any, pin_model: Any, plant: MujocoPlant) -> WalkingRobot
     """The :class:`~wbc_qp.walking.WalkingRobot` of a robot description: its sole frames, foot
     rectangles and base frame, the plant's servo stiffness, the simulated drives' speed bound
     effort / damping as velocity limits (:func:`wbc_qp.limits.drive_speed_limits`: the plant's,
-    not the rated ``velocity_limits``, which the plant does not enforce; Pinocchio's joint order)
-    and the turn limit from its hip-yaw range."""
+    not the rated ``velocity_limits``, which the plant does not enforce; Pinocchio's joint order),
+    the swing speed scale from the same drive speeds and the turn limit from its hip-yaw range."""
     names = [pin_model.names[j] for j in range(2, pin_model.njoints)]
     speed = drive_speed_limits(
         np.array([desc.effort_limits[n] for n in names]),
@@ -358,6 +376,7 @@ def walking_robot(desc: Any, pin_model: Any, plant: MujocoPlant) -> WalkingRobot
         velocity_limits=speed,
         max_turn_per_step=_turn_limit(desc),
         stepping_limits=stepping_limits(desc),
+        swing_speed=swing_speed(desc, dict(zip(names, speed.tolist(), strict=True))),
     )
 
 
@@ -509,6 +528,7 @@ class WalkSimulation:
             metrics["distance"] = dist
             metrics["mean_speed"] = dist / walk_time
         records = ctrl.step_records
+        metrics["steady_speed"] = steady_speed(records)
         lengths = [r["step_length"][0] for r in records if not r["stop"]]
         metrics["mean_step_length"] = (
             float(np.mean(lengths)) + p.single_support_length if lengths else math.nan
@@ -579,6 +599,7 @@ FIELD_FLAGS: dict[str, str] = {
     "step_length": "--step-length",
     "step_width": "--step-width",
     "swing_height": "--swing-height",
+    "swing_cruise": "--swing-cruise",
     "turn_per_step": "--turn",
     "velocity_policy": "--velocity-policy",
     "control_rate": "--control-rate",
@@ -652,6 +673,7 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         "step_length": args.step_length,
         "step_width": args.step_width,
         "swing_height": args.swing_height,
+        "swing_cruise": args.swing_cruise,
         "stabilizer": not args.no_stabilizer,
         "replan": not args.no_replan,
         "constant_height": args.constant_height,
@@ -737,6 +759,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--swing-height", type=number_arg(float, "--swing-height", 0.0, 0.2, "m", open_low=True),
         default=d.swing_height, metavar="H", help="swing apex h_sw [m], (0, 0.2] (0.05)",
+    )  # fmt: skip
+    p.add_argument(
+        "--swing-cruise", type=_cruise_arg, default=d.swing_cruise, metavar="C|auto",
+        help=f"fraction of the swing at constant horizontal speed, 0..{MAX_CRUISE:g} (0: the "
+        "thesis' quintic, table 4.3), or auto (default): the quintic while its peak foot speed "
+        f"stays within {d.swing_speed_fraction:g} x leg length x hip-pitch drive speed, else "
+        "just enough cruise",
     )  # fmt: skip
     lim = math.degrees(MAX_TURN_PER_STEP)
     p.add_argument(
@@ -832,6 +861,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="commanded speed [m/s] over time [s] from the first step, e.g. 0:0,2:0.5,8:0.1,12:0 "
         "(linear in between); each step's period by case I in [0.6, 1.5] s, d = vT",
     )  # fmt: skip
+
+
+_cruise_number = number_arg(float, "--swing-cruise", 0.0, MAX_CRUISE)
+
+
+def _cruise_arg(text: str) -> float | None:
+    """``--swing-cruise``: "auto" (None) or a fraction in [0, MAX_CRUISE]."""
+    if text.strip().lower() == "auto":
+        return None
+    try:
+        return _cruise_number(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(
+            f"--swing-cruise must be 'auto' or a number in [0, {MAX_CRUISE:g}], got {text!r}"
+        ) from None
 
 
 def speed_profile_arg(text: str) -> tuple[tuple[float, float], ...]:

@@ -113,6 +113,7 @@ FLAGS = [
     Flag(*WALK, "--step-length", 1, ("-0.31", "0.61", "5")),
     Flag(*WALK, "--step-width", 1, ("-0.01", "0.41")),
     Flag(*WALK, "--swing-height", 1, ("0", "-0.05", "0.21")),
+    Flag(*WALK, "--swing-cruise", 1, ("-0.1", "0.95", "nan")),
     Flag(*WALK, "--turn", 1, ("25", "-21", "20.5", "360")),
     Flag(*WALK, "--velocity-policy", 1, ("psychic", "Thesis", ""), numeric=False),
     Flag(*WALK, "--control-rate", 1, ("0", "-150", "49", "1001")),

@@ -170,8 +170,8 @@ class WalkingController:
         w = p.step_width if p.step_width is not None else round(self.sole_spacing, 4)
         #: The step width Δy of the walk [m].
         self.step_width = w
-        self.walk_gait = p.gait(self.z_walk, step_width=w)
-        self.stop_gait = p.gait(self.z_walk, p.stop_policy, step_width=w)
+        self.walk_gait = p.gait(self.z_walk, step_width=w, swing_speed=robot.swing_speed)
+        self.stop_gait = p.gait(self.z_walk, p.stop_policy, step_width=w, swing_speed=robot.swing_speed)
         cfg = self.wbc.config.update(q)
         self.targets = WbcTargets.hold(cfg)
         self.targets.torso_rotation = np.eye(3)
@@ -239,7 +239,9 @@ class WalkingController:
         if p.feedback_rate > 0.0:
             limits = robot.stepping_limits if robot.stepping_limits is not None else SteppingLimits()
             self._replanner = Replanner(self.walk_gait, limits)
-            self._nominal_gait = p.gait(self.z_walk, "thesis", step_width=w)
+            self._nominal_gait = p.gait(
+                self.z_walk, "thesis", step_width=w, swing_speed=robot.swing_speed
+            )
             self._replan_every = 1.0 / p.feedback_rate
         #: Speed commands (issue 11): each walking step's period by case I for the commanded speed.
         self.speed_profile = SpeedProfile(p.speed_profile) if p.speed_profile is not None else None
@@ -386,7 +388,9 @@ class WalkingController:
         swing_xyz = self._sole(1 - i).translation.copy()
         # The first step's thesis design (its x_u target depends on the stance foot only).
         dry = plan_step(
-            p.gait(self.z_walk, "thesis", step_width=self.step_width),
+            p.gait(
+                self.z_walk, "thesis", step_width=self.step_width, swing_speed=self.robot.swing_speed
+            ),
             com[:2],
             (0.0, 0.0),
             stance_xy,
@@ -481,9 +485,11 @@ class WalkingController:
         else:
             plan = self.master_plan
             self.reference = plan
+            landing = plan.footholds[k]
             self.swing = quintic_swing(
-                swing_xyz, plan.footholds[k], t, p.swing_duration, p.swing_height, landing_height=land_z
-            )
+                swing_xyz, landing, t, p.swing_duration, p.swing_height, landing_height=land_z,
+                cruise=self.walk_gait.cruise_for(swing_xyz, landing, p.swing_duration),
+            )  # fmt: skip
             self.phase = Phase.SINGLE
         self.step_t0 = t
         self.touchdown_time = t + (self.swing.duration if self.swing is not None else p.swing_duration)

@@ -15,6 +15,7 @@ from typing import Any
 
 from lipm_opt import GaitParameters
 from lipm_opt.errors import MAX_POSITION
+from lipm_opt.swing import MAX_CRUISE
 
 from ..controller import WbcParameters
 from ..qp import available_solvers
@@ -78,7 +79,15 @@ class WalkingParameters:
         r; ``single_support_length`` d_ss [m]; ``step_length`` desired Δx, the double-support ZMP
         shift [m] (the foot advances d_ss + Δx per step); ``step_width`` desired |Δy| [m] (None: the
         robot's sole spacing at home, to 0.1 mm; keep Δy near the hip spacing, WALKING_NOTES 4);
-        ``swing_height`` h_sw [m] (table 4.4); ``first_stance`` side;
+        ``swing_height`` h_sw [m] (table 4.4); ``swing_cruise`` the fraction of the swing at
+        constant horizontal speed (:mod:`lipm_opt.swing`'s cruise variant, beyond the thesis; 0 is
+        the thesis' quintic of table 4.3), or None (default): per swing, the quintic while its
+        peak foot speed stays within ``swing_speed_fraction`` of the robot's swing speed
+        (:attr:`WalkingRobot.swing_speed`, leg length x hip-pitch drive speed), else just enough
+        cruise to meet it (:func:`lipm_opt.swing.cruise_for_speed`). A swing hip driven through
+        viscous damping pays torque for speed: at T = 0.7 s, Δx = 0.35 m the quintic saturates
+        the bundled legs' swing hip pitch and the walk falls in step 3, with cruise it walks;
+        ``first_stance`` side;
         ``velocity_policy`` ``"thesis"`` (4.15, offsets derived from the desired step) or
         ``"measured"``; ``n_preview`` planned steps; ``step_length_bounds``,
         ``step_width_bounds`` optional (lower, upper) reach bounds on Δx, |Δy| [m] (the planner
@@ -168,6 +177,8 @@ class WalkingParameters:
     step_length: float = _GAIT.step_length
     step_width: float | None = None
     swing_height: float = _GAIT.swing_height
+    swing_cruise: float | None = None
+    swing_speed_fraction: float = 0.45
     first_stance: str = "left"
     #: The walk plans the desired step (4.15 with derived offsets) by default; the planner's own
     #: default, "measured", needs reach bounds to walk (sim.scenarios, measured_policy).
@@ -242,6 +253,9 @@ class WalkingParameters:
         if self.step_width is not None:
             check_number("step_width", self.step_width, 0.0, 0.4, "m")
         check_number("swing_height", self.swing_height, 0.0, 0.2, "m", open_low=True)
+        if self.swing_cruise is not None:
+            check_number("swing_cruise", self.swing_cruise, 0.0, MAX_CRUISE)
+        check_number("swing_speed_fraction", self.swing_speed_fraction, 0.0, 1.0, open_low=True)
         check_number("turn_per_step", self.turn_per_step, -MAX_TURN_PER_STEP, MAX_TURN_PER_STEP, "rad")
         if self.turn_per_step != 0.0 and not self.replan:
             raise WalkingParameterError(
@@ -383,18 +397,28 @@ class WalkingParameters:
             )
 
     def gait(
-        self, com_height: float, policy: str | None = None, step_width: float | None = None
+        self,
+        com_height: float,
+        policy: str | None = None,
+        step_width: float | None = None,
+        swing_speed: float | None = None,
     ) -> GaitParameters:
         """The planner's gait for a LIPM of height ``com_height`` [m] (landing on z = 0);
-        ``step_width`` [m] is used when the parameters leave it to the robot (None)."""
+        ``step_width`` [m] is used when the parameters leave it to the robot (None);
+        ``swing_speed`` [m/s] is the robot's swing-foot speed scale
+        (:attr:`WalkingRobot.swing_speed`): with ``swing_cruise`` None each swing cruises just
+        enough to stay within ``swing_speed_fraction`` of it (None: the quintic)."""
         width = self.step_width if self.step_width is not None else step_width
         if width is None:
             raise WalkingParameterError("step_width must be given (here or by the robot) [m]")
+        auto = self.swing_cruise is None and swing_speed is not None
         return GaitParameters(
             period=self.period,
             double_support_ratio=self.double_support_ratio,
             single_support_length=self.single_support_length,
             swing_height=self.swing_height,
+            swing_cruise=self.swing_cruise or 0.0,
+            swing_speed_limit=self.swing_speed_fraction * swing_speed if auto else None,
             n_preview=self.n_preview,
             com_height=com_height,
             step_length=self.step_length,

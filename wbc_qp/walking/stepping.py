@@ -20,7 +20,21 @@ import pinocchio as pin
 from lipm_opt.feedback import SteppingLimits
 from wbc_qp.robot import SIDES, RobotDescription
 
-__all__ = ["leg_geometry", "stepping_limits"]
+__all__ = ["hip_pitch_joints", "leg_geometry", "stepping_limits", "swing_speed"]
+
+
+def hip_pitch_joints(desc: RobotDescription) -> dict[str, str]:
+    """Each leg's hip pitch joint (the first joint along y from the hip), by side."""
+    return {s: desc._first_joint_along(s, 1) or desc.legs[s][0] for s in SIDES}
+
+
+def swing_speed(desc: RobotDescription, velocity_limits: dict[str, float] | None = None) -> float:
+    """The swing foot's speed scale [m/s]: leg length x the slower hip pitch joint's velocity
+    limit (``velocity_limits`` by joint name [rad/s]; default the description's rated ones), the
+    foot speed of the stretched leg swung about the hip at that rate."""
+    limits = desc.velocity_limits if velocity_limits is None else velocity_limits
+    rate = min(float(limits[j]) for j in hip_pitch_joints(desc).values())
+    return float(desc.leg_length) * rate
 
 
 def leg_geometry(desc: RobotDescription) -> dict[str, float]:
@@ -30,8 +44,7 @@ def leg_geometry(desc: RobotDescription) -> dict[str, float]:
     q = desc.home_configuration(model)
     pin.framesForwardKinematics(model, data, q)
     hips, soles, rates = [], [], []
-    for side in SIDES:
-        hip = desc._first_joint_along(side, 1) or desc.legs[side][0]
+    for side, hip in hip_pitch_joints(desc).items():
         hips.append(data.oMi[model.getJointId(hip)].translation.copy())
         soles.append(data.oMf[model.getFrameId(desc.pin_sole_frames[side])].translation.copy())
         rates.append(float(desc.velocity_limits[hip]))

@@ -115,6 +115,10 @@ class WalkingRobot:
             last two joints above the sole), softened at landing (4.3.1.5).
         stepping_limits: reach, cross-over, swing-speed and timing bounds of feedback stepping
             (:func:`wbc_qp.walking.stepping.stepping_limits` of a description; None: defaults).
+        swing_speed: the swing foot's speed scale [m/s]: leg length x the slower hip pitch's
+            velocity limit (:func:`wbc_qp.walking.stepping.swing_speed`); the walk's swings
+            cruise to stay within a fraction of it (``WalkingParameters.swing_cruise``). None:
+            the thesis' quintic swing, whatever the gait.
     """
 
     model: pin.Model
@@ -126,6 +130,7 @@ class WalkingRobot:
     max_turn_per_step: float
     ankle_joints: dict[str, np.ndarray] = field(default_factory=dict)
     stepping_limits: SteppingLimits | None = None
+    swing_speed: float | None = None
 
     def __post_init__(self) -> None:
         m = self.model
@@ -144,6 +149,11 @@ class WalkingRobot:
                 raise WbcInputError(f"feet[{side!r}] (contact rectangle) is missing")
         if not self.ankle_joints:
             object.__setattr__(self, "ankle_joints", self._find_ankles())
+        if self.swing_speed is not None:
+            v = self.swing_speed
+            if isinstance(v, bool) or not (isinstance(v, int | float) and 0.0 < v <= 100.0):
+                raise WbcInputError(f"swing_speed must be None or a number in (0, 100] m/s, got {v!r}")
+            object.__setattr__(self, "swing_speed", float(v))
 
     @property
     def joint_names(self) -> tuple[str, ...]:
