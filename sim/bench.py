@@ -14,6 +14,7 @@ loop); with as many workers as cores each run has one core, as on a single-core 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import time
@@ -73,13 +74,18 @@ def _mm(v: Any) -> str:
     return "-" if v is None else f"{1e3 * v:.1f}"
 
 
+def _speed(v: Any) -> str:
+    return "-" if v is None or not math.isfinite(v) else f"{v:.3f}"
+
+
 def format_table(results: list[dict[str, Any]]) -> str:
     """Markdown table of the results."""
     head = (
         "| scenario | controller | steps | fell | CoM RMS xy [mm] | ZMP RMS xy [mm] | "
-        "ZMP margin min [mm] | swing RMS [mm] | tick median / p90 [µs] | RTF | thesis |"
+        "ZMP margin min [mm] | swing RMS [mm] | steady speed [m/s] | tick median / p90 [µs] | "
+        "RTF | thesis |"
     )
-    lines = [head, "|" + "---|" * 11]
+    lines = [head, "|" + "---|" * 12]
     for r in results:
         p = r["parameters"]
         ctrl = p["controller"] + (f"/{p['qp_solver']}" if p["controller"] == "qp" else "")
@@ -92,7 +98,8 @@ def format_table(results: list[dict[str, Any]]) -> str:
         lines.append(
             f"| {r['description']} | {ctrl} | {r['steps_completed']} / {r['steps_requested']} | {fell} "
             f"| {_mm(r['com_rms_xy'])} | {_mm(r['zmp_rms_xy'])} | {_mm(r['zmp_margin_min'])} "
-            f"| {_mm(r['swing_rms'])} | {r['tick_us_median']:.0f} / {r['tick_us_p90']:.0f} "
+            f"| {_mm(r['swing_rms'])} | {_speed(r.get('steady_speed'))} "
+            f"| {r['tick_us_median']:.0f} / {r['tick_us_p90']:.0f} "
             f"| {r['real_time_factor']:.2f} | {r['thesis']} |"
         )
     return "\n".join(lines)

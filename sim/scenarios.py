@@ -18,7 +18,9 @@ feed-forward, constant z_c,ref), with both controllers: ``thesis_rate`` at 150 H
 ``measured_policy`` with the measured initial velocity (its step length has a gain of about 55 on
 the measured x_u, so it needs, and mostly rides, reach bounds); ``sensor_noise`` with seeded
 Gaussian force-torque noise; ``long_walk`` 200 steps at the thesis gait; ``fast_walk`` 200 steps
-at T = 0.7 s; ``tall_walk`` with the CoM 8 cm higher, knees near straight, where the
+at T = 0.7 s; ``top_speed`` 60 steps at T = 0.7 s with a 0.43 m foot advance (a steady 0.62 m/s
+for the QP; the swings cruise, :func:`lipm_opt.swing.cruise_for_speed`); ``tall_walk`` with the
+CoM 8 cm higher, knees near straight, where the
 pseudo-inverse meets the singularity and the damped, joint-limited QP does not; ``turning`` at
 10°/step (beyond the thesis, its future work), 36 steps: a full circle (quick: 9 steps, 90°);
 ``unknown_ground`` over a 2 cm plate the planner does not know, with ground adaptation (landed
@@ -144,6 +146,15 @@ _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]]
         200,
         20,
         {"period": 0.7, "double_support_ratio": 0.15},
+        ("pinv", "qp"),
+    ),
+    (
+        "top_speed",
+        "defaults, T = 0.7 s, Δx = 0.38 m (foot advance 0.43 m), swing cruise auto",
+        "-",
+        60,
+        20,
+        {"period": 0.7, "step_length": 0.38},
         ("pinv", "qp"),
     ),
     (

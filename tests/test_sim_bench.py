@@ -51,7 +51,7 @@ def test_parallel_runner_matches_direct_run() -> None:
     assert got["scenario"] == "tiny" and got["parameters"]["steps"] == 1
     table = format_table(results)
     lines = table.splitlines()
-    assert len(lines) == 3 and lines[0].count("|") == 12
+    assert len(lines) == 3 and lines[0].count("|") == 13
     assert "| one step | pinv | 1 / 1 | no, stopped |" in lines[2]
 
 
