@@ -327,15 +327,18 @@ STEADY_SKIP = 2
 
 
 def steady_speed(records: list[dict[str, Any]]) -> float:
-    """Steady forward speed [m/s] of a walk's step records: the CoM's x advance from the start
-    of step :data:`STEADY_SKIP` to the start of the last walking step completed, over the time
-    between them (start and stop excluded). NaN with fewer than STEADY_SKIP + 2 walking steps
-    started (one full step in the window)."""
+    """Steady walking speed [m/s] of a walk's step records, start and stop excluded: the length
+    of the CoM's path through the starts of every other walking step (same stance side, so the
+    lateral sway cancels; a turning walk's chords follow its arc) from step
+    :data:`STEADY_SKIP` on, over the time between its ends. NaN with fewer than STEADY_SKIP + 3
+    walking steps started (one stride in the window)."""
     walking = [r for r in records if not r["stop"]]
-    if len(walking) < STEADY_SKIP + 2:
+    pts = walking[STEADY_SKIP::2]
+    if len(pts) < 2:
         return math.nan
-    a, b = walking[STEADY_SKIP], walking[-1]
-    return (b["com"][0] - a["com"][0]) / (b["t0"] - a["t0"])
+    com = np.array([r["com"][:2] for r in pts])
+    path = float(np.linalg.norm(np.diff(com, axis=0), axis=1).sum())
+    return path / (pts[-1]["t0"] - pts[0]["t0"])
 
 
 def _jsonable(x: Any) -> Any:

@@ -64,6 +64,14 @@ def test_turning_walk_completes_and_reaches_the_commanded_heading(turning_walk) 
     assert rep.metrics["commanded_feet_yaw"] == pytest.approx([total, total], abs=1e-12)
     # The walk really turned: the last stance heading was commanded STEPS ψ_t.
     assert rep.steps[-1]["heading"] == pytest.approx(total, abs=1e-12)
+    # Steady speed along the path against the feet: MuJoCo's sole sites at landing, each side's
+    # chords over two steps, the inner and the outer side averaged (the CoM walks between them).
+    p = sim.params
+    feet = np.array([r["landing"] for r in rep.steps if not r["stop"]])
+    chords = [np.linalg.norm(np.diff(feet[k::2], axis=0), axis=1).mean() for k in (0, 1)]
+    nominal = 0.5 * np.mean(chords) / p.period
+    assert nominal == pytest.approx((p.single_support_length + p.step_length) / p.period, rel=0.03)
+    assert rep.metrics["steady_speed"] == pytest.approx(nominal, rel=0.03)
 
 
 def test_every_step_is_taken_in_the_stance_heading(turning_walk) -> None:

@@ -99,10 +99,6 @@ def test_short_walk_completes_and_stops(short_walk: tuple[WalkSimulation, object
     assert m["com_rms_xy"] < 0.01 and m["swing_rms"] < 0.02
     assert m["zmp_margin_min"] > 0.0  # the raw F/T ZMP never reached a foot edge
     assert m["qp_fallbacks"] == 0
-    # Steady speed: the stance feet advance d_ss + Δx per period T, so the CoM does too (MuJoCo's
-    # subtree CoM at the step starts, from the log); the metric agrees within 3 %.
-    nominal = (p.single_support_length + p.step_length) / p.period
-    assert abs(m["steady_speed"] - nominal) < 0.03 * nominal, (m["steady_speed"], nominal)
     # The log covers the run in order and went through every phase of a walk.
     t = rep.log["t"][:, 0]
     assert np.all(np.diff(t) > 0) and t[-1] <= rep.sim_time
