@@ -141,3 +141,35 @@ def test_speed_profile_is_checked() -> None:
             walk_parameters("legs", speed_profile=bad, **kw)
     with pytest.raises(WalkParameterError, match="speed_period_bounds"):
         walk_parameters("legs", speed_profile=((0.0, 0.3),), speed_period_bounds=(1.0, 0.5))
+
+
+def test_feedback_stepping_with_ground_adaptation_retargets_the_commanded_swing() -> None:
+    """Ground adaptation runs the swing's x, y on a faster clock (landing xy at
+    ``landing_xy_fraction``); a replan must retarget from that commanded state, not from the
+    slower real-time one. MuJoCo's outcome of a 200 N +x push in step 4 with feedback stepping
+    and ground adaptation: survived, with the commanded swing position continuous through every
+    replan (its tick-to-tick change no larger than the largest one of the walk without replans,
+    1.5 mm at 1 kHz; retargeting from the real-time state jumped 10.5 cm and the walk fell)."""
+    params = walk_parameters("legs", steps=6, ground_adaptation=True, feedback_rate=50.0)
+    ps = PushSimulation(params, Push(force=200.0, direction="x", step=4, phase=0.5))
+    ctrl = ps.walk.controller
+    seen: list[tuple[int, int, np.ndarray | None]] = []
+    update = ctrl.update
+
+    def spy(meas):
+        cmd = update(meas)
+        ref = ctrl.status.swing_ref
+        seen.append((ctrl.step_index, ctrl.replans, None if ref is None else ref.copy()))
+        return cmd
+
+    ctrl.update = spy
+    res = ps.run()
+    assert res.applied and res.survived and res.report.steps_completed == 6
+    assert ctrl.replans >= 1
+    at_replans, others = [], []
+    for (k0, n0, a), (k1, n1, b) in itertools.pairwise(seen):
+        if a is None or b is None or k0 != k1:
+            continue
+        (at_replans if n1 > n0 else others).append(float(np.linalg.norm(b - a)))
+    assert at_replans and max(at_replans) <= max(others) + 1e-4
+    assert max(others) < 2.5e-3  # about 2 m/s peak swing speed x 1 ms

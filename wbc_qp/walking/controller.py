@@ -428,6 +428,9 @@ class WalkingController:
                 replace(self.walk_gait, landing_height=land_z),
                 replace(self.stop_gait, landing_height=land_z),
             )
+        #: Landing height of this step's swing [m] (0: level ground; ground adaptation: the
+        #: stance sole's measured height), also for the feedback replans' retargeted swings.
+        self._land_z = land_z
         if p.ground_adaptation and p.constant_height:
             z_to = self.z_walk + (land_z - self.sole_z_home)
             self._z_ramp = (self.z_ref, z_to, t, p.swing_duration)
@@ -546,6 +549,13 @@ class WalkingController:
         kw = {**_gait_kwargs(g), "period": period, "step_length": dx, "velocity_policy": "thesis"}
         return cmd, GaitParameters(**kw)
 
+    def _warped_swing_time(self, t: float) -> float:
+        """Ground adaptation: the swing's clock for x and y, run faster by 1 /
+        ``landing_xy_fraction`` so that the foot is over its landing point at that fraction of
+        the swing and comes down vertically [s]."""
+        t0s = self.swing.t0
+        return t0s + min((t - t0s) / self.params.landing_xy_fraction, self.swing.duration)
+
     def _capture_error(
         self, t: float, com: np.ndarray, vcom: np.ndarray
     ) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
@@ -588,10 +598,17 @@ class WalkingController:
             return
         w = self.omega
         sp, sv, sa = self.swing.evaluate(t)
+        if self.params.ground_adaptation:
+            # The commanded xy run on the swing's warped clock (_warped_swing_time): retarget from
+            # that state, in that clock's units, so that the new swing, warped alike, continues
+            # the command (z runs on real time).
+            wp, wv, wa = self.swing.evaluate(self._warped_swing_time(t))
+            sp, sv, sa = sp.copy(), sv.copy(), sa.copy()
+            sp[0, :2], sv[0, :2], sa[0, :2] = wp[0, :2], wv[0, :2], wa[0, :2]
         plan = self._replanner.replan(
             t, (rx, ry), (rvx + w * ex, rvy + w * ey), self.reference.zmp(t)[0], self._stance_zmp,
             self.stance, remaining, t - self.step_t0, sp[0], sv[0], sa[0],
-            free_time=self.params.feedback_free_time,
+            free_time=self.params.feedback_free_time, landing_height=self._land_z,
         )  # fmt: skip
         self.replans += 1
         if not plan.feasible:
@@ -821,8 +838,7 @@ class WalkingController:
                 # point, not at the edge of a step (the xy quintic run faster by 1 / fraction).
                 f = p.landing_xy_fraction
                 t0s = self.swing.t0
-                tw = t0s + min((t - t0s) / f, self.swing.duration)
-                spw, svw, _ = self.swing.evaluate(tw)
+                spw, svw, _ = self.swing.evaluate(self._warped_swing_time(t))
                 swing_pos = swing_pos.copy()
                 swing_pos[:2] = spw[0, :2]
                 sv = sv.copy()

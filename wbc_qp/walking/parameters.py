@@ -157,6 +157,8 @@ class WalkingParameters:
         foot's held tilt follows its centre of pressure while that sits near an edge of the sole
         (``landing_cop_rate`` [rad/(m s)], 0 off: the foot settles flat onto a slope) and the
         stance-ankle compensator aims the sole at the settled tilt instead of the vertical.
+        With ``feedback_rate`` > 0 the replans retarget the swing from its commanded state (on
+        that faster xy clock) to a landing at the stance foot's height.
         Off: the thesis' level ground.
     Base state
         ``base_state`` ``"truth"`` (the plant's base pose and velocity, as a simulator gives them)
@@ -313,11 +315,6 @@ class WalkingParameters:
         check_number("touchdown_max_descent", self.touchdown_max_descent, 0.0, 0.2, "m")
         check_number("landing_xy_fraction", self.landing_xy_fraction, 0.5, 1.0)
         check_number("landing_cop_rate", self.landing_cop_rate, 0.0, 200.0, "rad/(m s)")
-        if self.ground_adaptation and self.feedback_rate > 0.0:
-            raise WalkingParameterError(
-                "feedback_rate must be 0 with ground_adaptation (the replanned swing lands on the "
-                f"level ground z = 0; not combined yet), got {self.feedback_rate!r}"
-            )
         check_number("settle_time", self.settle_time, 0.0, 10.0, "s")
         check_number("start_duration", self.start_duration, 0.2, 10.0, "s")
         check_number("start_transfer", self.start_transfer, 0.0, self.start_duration, "s", open_low=True)
