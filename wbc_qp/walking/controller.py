@@ -65,6 +65,9 @@ from .types import ControllerStatus, JointCommand, Measurement, WalkingRobot
 __all__ = ["ControllerError", "WalkingController"]
 
 _GRAVITY = 9.81
+#: Unknown ground: the fraction of the robot's weight above which a landed foot whose centre of
+#: pressure lies inside the central 70 % of its sole is taken to rest flat on the ground.
+_FLAT_LOAD_FRACTION = 0.5
 
 
 class ControllerError(RuntimeError):
@@ -192,6 +195,7 @@ class WalkingController:
         self._gaits = (self.walk_gait, self.stop_gait)
         self._z_ramp: tuple[float, float, float, float] | None = None
         self._descending = False
+        self._touchdown_z = 0.0  # the landed foot's held height at its touchdown [m]
         #: Ground normal (world, unit) under each foot that the stance-ankle compensator aims the
         #: sole at: None the vertical; with ground_adaptation the landed foot's settled normal.
         self._ground_normal: dict[str, tuple[float, float, float] | None] = {s: None for s in SIDES}
@@ -655,31 +659,43 @@ class WalkingController:
             self._feet_hold[s] = self._sole(i).translation.copy()
             if not adapt:
                 self._feet_hold[s][2] = 0.0
-        if adapt and not self.turning:  # the landed foot keeps the tilt it landed with
+        if adapt and not self.turning:  # the landed foot keeps its commanded tilt until settled
             landed = _other(self.stance)
-            rot = self._sole(SIDES.index(landed)).rotation.copy()
+            rot = getattr(self.targets, f"{landed}_foot_rotation")
             nx, ny, nz = rot[:, 2].tolist()
             self._ground_normal[landed] = (nx, ny, nz)
-            if landed == "left":
-                self.targets.left_foot_rotation = rot
-            else:
-                self.targets.right_foot_rotation = rot
+        self._touchdown_z = float(self._feet_hold[_other(self.stance)][2])
         rec = self.step_records[-1]
         rec["landing"] = self._feet_hold[_other(self.stance)][:2].tolist()
         rec["touchdown"] = t - self.step_t0
         self.phase = Phase.STOP_DOUBLE if self.phase == Phase.STOP_SINGLE else Phase.DOUBLE
 
     def _settle_landed(self, meas: Measurement) -> None:
-        """Unknown ground: tilt the landed foot's held rotation toward the ground while its
-        centre of pressure sits near an edge of the sole (the foot rests on that edge, not
-        flat): a CoP admittance, ``landing_cop_rate`` [rad/(m s)] times the CoP's distance beyond
-        70 % of the sole's half-length (half-width); the compensator (4.14) then aims the sole at
-        that tilt's normal."""
+        """Unknown ground: the landed foot's held pose settles onto the ground during the double
+        support (beyond the thesis; the compensator (4.14) aims the sole at the held normal).
+
+        * Unloaded (normal force at most ``contact_threshold``: the foot bounced, or touched down
+          on its heel or toe above the sole plane): its held height is lowered at
+          ``touchdown_descent_speed``, at most ``touchdown_max_descent`` below its touchdown.
+        * Loaded, centre of pressure near an edge (beyond 70 % of the sole's half-length or
+          half-width: the foot rests on that edge): a CoP admittance tilts the held rotation,
+          ``landing_cop_rate`` [rad/(m s)] times the CoP's distance beyond that band.
+        * Loaded with at least half the robot's weight, CoP inside that band: the foot rests flat
+          on the ground, so its measured rotation and height are the ground's; they become the
+          held pose. (The rotation measured at the first contact is not: it carries the swing's
+          pitch error, 2-4 deg on Talos at 0.3 m steps, which held as the ground's tilt leaned
+          the robot about its next stance ankle.)"""
         side = _other(self.stance)
         i = SIDES.index(side)
         w = meas.foot_wrenches[i]
         fz = float(w[2])
-        if fz <= self.params.contact_threshold:
+        p = self.params
+        if fz <= p.contact_threshold:
+            # the foot has left the ground again (it bounced, or its touchdown was on an edge
+            # above the sole plane): keep lowering it, as a late touchdown, until it bears load
+            hold = self._feet_hold[side]
+            if self._touchdown_z - hold[2] < p.touchdown_max_descent:
+                hold[2] -= p.touchdown_descent_speed / p.control_rate
             return
         lx, ly = -float(w[4]) / fz, float(w[3]) / fz
         r = self.robot.feet[side]
@@ -687,12 +703,20 @@ class WalkingController:
         hx, hy = 0.5 * (r.x_max - r.x_min), 0.5 * (r.y_max - r.y_min)
         ex = max(abs(lx - cx) - 0.7 * hx, 0.0) * math.copysign(1.0, lx - cx)
         ey = max(abs(ly - cy) - 0.7 * hy, 0.0) * math.copysign(1.0, ly - cy)
-        k = self.params.landing_cop_rate
-        if (ex == 0.0 and ey == 0.0) or k == 0.0:
-            return
-        dt = 1.0 / self.params.control_rate
-        d_pitch, d_roll = -k * ex * dt, k * ey * dt
+        k = p.landing_cop_rate
         name = "left_foot_rotation" if side == "left" else "right_foot_rotation"
+        if ex == 0.0 and ey == 0.0:
+            if fz >= _FLAT_LOAD_FRACTION * self._mass * _GRAVITY:
+                self._feet_hold[side][2] = float(self._sole(i).translation[2])
+                rot = self._sole(i).rotation.copy()
+                setattr(self.targets, name, rot)
+                nx, ny, nz = rot[:, 2].tolist()
+                self._ground_normal[side] = (nx, ny, nz)
+            return
+        if k == 0.0:
+            return
+        dt = 1.0 / p.control_rate
+        d_pitch, d_roll = -k * ex * dt, k * ey * dt
         rot = getattr(self.targets, name) @ pin.rpy.rpyToMatrix(d_roll, d_pitch, 0.0)
         setattr(self.targets, name, rot)
         nx, ny, nz = rot[:, 2].tolist()
