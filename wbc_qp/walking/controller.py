@@ -65,9 +65,6 @@ from .types import ControllerStatus, JointCommand, Measurement, WalkingRobot
 __all__ = ["ControllerError", "WalkingController"]
 
 _GRAVITY = 9.81
-#: Unknown ground: the fraction of the robot's weight above which a landed foot whose centre of
-#: pressure lies inside the central 70 % of its sole is taken to rest flat on the ground.
-_FLAT_LOAD_FRACTION = 0.5
 
 
 class ControllerError(RuntimeError):
@@ -680,11 +677,12 @@ class WalkingController:
         * Loaded, centre of pressure near an edge (beyond 70 % of the sole's half-length or
           half-width: the foot rests on that edge): a CoP admittance tilts the held rotation,
           ``landing_cop_rate`` [rad/(m s)] times the CoP's distance beyond that band.
-        * Loaded with at least half the robot's weight, CoP inside that band: the foot rests flat
-          on the ground, so its measured rotation and height are the ground's; they become the
-          held pose. (The rotation measured at the first contact is not: it carries the swing's
-          pitch error, 2-4 deg on Talos at 0.3 m steps, which held as the ground's tilt leaned
-          the robot about its next stance ankle.)"""
+        * Loaded (normal force at least ``touchdown_force``), CoP inside that band: the foot
+          rests flat on the ground (a sole touching it along an edge only has its CoP on that
+          edge, whatever the load), so its measured rotation and height are the ground's; they
+          become the held pose. (The rotation measured at the first contact is not: it carries
+          the swing's pitch error, 2-4 deg on Talos at 0.3 m steps, which held as the ground's
+          tilt leaned the robot about its next stance ankle.)"""
         side = _other(self.stance)
         i = SIDES.index(side)
         w = meas.foot_wrenches[i]
@@ -706,7 +704,7 @@ class WalkingController:
         k = p.landing_cop_rate
         name = "left_foot_rotation" if side == "left" else "right_foot_rotation"
         if ex == 0.0 and ey == 0.0:
-            if fz >= _FLAT_LOAD_FRACTION * self._mass * _GRAVITY:
+            if fz >= p.touchdown_force:
                 self._feet_hold[side][2] = float(self._sole(i).translation[2])
                 rot = self._sole(i).rotation.copy()
                 setattr(self.targets, name, rot)

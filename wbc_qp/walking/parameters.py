@@ -156,9 +156,9 @@ class WalkingParameters:
         up is met above the landing point, not at its edge). In the double support the landed
         foot's held tilt follows its centre of pressure while that sits near an edge of the sole
         (``landing_cop_rate`` [rad/(m s)], 0 off: the foot settles flat onto a slope), a landed
-        foot that bears no load is lowered further, and once it bears half the weight with its
-        CoP inside, its measured height and tilt become the hold; the stance-ankle compensator
-        aims the sole at the settled tilt instead of the vertical.
+        foot that bears no load is lowered further, and once loaded (``touchdown_force``) with
+        its CoP inside that band (resting flat) its measured height and tilt become the hold; the
+        stance-ankle compensator aims the sole at the settled tilt instead of the vertical.
         Off: the thesis' level ground.
     Base state
         ``base_state`` ``"truth"`` (the plant's base pose and velocity, as a simulator gives them)
