@@ -210,3 +210,46 @@ def test_ground_adaptation_settles_the_feet_onto_an_unknown_ramp() -> None:
     assert len(on_ramp) >= 3
     for measured, ground in pitches:
         assert measured == pytest.approx(ground, abs=0.5)
+
+
+def test_talos_crosses_an_unknown_step_up() -> None:
+    """Talos (the second robot) over an unknown 2 cm step-up at the foot advance of 0.3 m
+    (Δx 0.25 m), whose footprints leave gaps at x = 0.3 k + 0.145 m where the edge lies: MuJoCo's
+    soles end on the raised level (the terrain profile's height), and at the end of every double
+    support the new stance sole rests flat (its MuJoCo normal vertical, as the ground's) with the
+    normal the controller holds for it (its compensator's aim) within 0.75° of MuJoCo's (the normal
+    measured at the touchdown, held before, was 1-2.6° off on flat ground and Talos fell)."""
+    from sim.walk import WalkSimulation, walk_parameters
+
+    text = "step:0.02@1.045"
+    profile = parse_terrain(text)
+    kw = {"steps": 6, "step_length": 0.25, "terrain": text}
+    sim = WalkSimulation(walk_parameters("talos", ground_adaptation=True, **kw))
+    c = sim.controller
+    settled = []  # (x, z, angle of the MuJoCo sole normal from the vertical, from the held one)
+    last = c.phase
+    while sim.step():
+        if last.double_support_of_step and c.phase != last:  # the end of a double support
+            i = 0 if c.stance == "left" else 1  # the foot landed last, now the stance
+            x, _, z = sim.plant.sole_positions()[i].tolist()
+            n = sim.data.site_xmat[sim.plant.sole_site[i]].reshape(3, 3)[:, 2]
+            held = np.array(c._ground_normal[c.stance])
+            settled.append(
+                (
+                    x,
+                    z,
+                    math.degrees(math.acos(min(n[2], 1.0))),
+                    math.degrees(math.acos(min(n @ held, 1.0))),
+                )
+            )
+        last = c.phase
+    report = sim.report()
+    assert not report.fell and report.stopped and report.steps_completed == 6
+    raised = [s for s in settled if s[0] > 1.045 + 0.11]
+    assert len(raised) >= 3
+    for x, z, tilt, aim in settled:
+        assert z == pytest.approx(profile.height(x), abs=1.5e-3)
+        assert tilt < 0.5 and aim < 0.75  # deg (measured: at most 0.37 and 0.53)
+    soles = sim.plant.sole_positions()
+    assert (soles[:, 0] > 1.045 + 0.11).all()
+    assert soles[:, 2] == pytest.approx([0.02, 0.02], abs=1.5e-3)
