@@ -193,6 +193,7 @@ class WalkingController:
         self._z_ramp: tuple[float, float, float, float] | None = None
         self._descending = False
         self._touchdown_z = 0.0  # the landed foot's held height at its touchdown [m]
+        self._lowered = False  # the landed foot's hold lowered since it last bore load
         #: Ground normal (world, unit) under each foot that the stance-ankle compensator aims the
         #: sole at: None the vertical; with ground_adaptation the landed foot's settled normal.
         self._ground_normal: dict[str, tuple[float, float, float] | None] = {s: None for s in SIDES}
@@ -662,6 +663,7 @@ class WalkingController:
             nx, ny, nz = rot[:, 2].tolist()
             self._ground_normal[landed] = (nx, ny, nz)
         self._touchdown_z = float(self._feet_hold[_other(self.stance)][2])
+        self._lowered = False
         rec = self.step_records[-1]
         rec["landing"] = self._feet_hold[_other(self.stance)][:2].tolist()
         rec["touchdown"] = t - self.step_t0
@@ -673,7 +675,8 @@ class WalkingController:
 
         * Unloaded (normal force at most ``contact_threshold``: the foot bounced, or touched down
           on its heel or toe above the sole plane): its held height is lowered at
-          ``touchdown_descent_speed``, at most ``touchdown_max_descent`` below its touchdown.
+          ``touchdown_descent_speed``, at most ``touchdown_max_descent`` below its touchdown,
+          and held at its measured height once it bears load again.
         * Loaded, centre of pressure near an edge (beyond 70 % of the sole's half-length or
           half-width: the foot rests on that edge): a CoP admittance tilts the held rotation,
           ``landing_cop_rate`` [rad/(m s)] times the CoP's distance beyond that band.
@@ -694,7 +697,11 @@ class WalkingController:
             hold = self._feet_hold[side]
             if self._touchdown_z - hold[2] < p.touchdown_max_descent:
                 hold[2] -= p.touchdown_descent_speed / p.control_rate
+                self._lowered = True
             return
+        if self._lowered:  # back on the ground: held where it is, not pressed further down
+            self._feet_hold[side][2] = float(self._sole(i).translation[2])
+            self._lowered = False
         lx, ly = -float(w[4]) / fz, float(w[3]) / fz
         r = self.robot.feet[side]
         cx, cy = 0.5 * (r.x_max + r.x_min), 0.5 * (r.y_max + r.y_min)
