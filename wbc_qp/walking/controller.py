@@ -194,6 +194,8 @@ class WalkingController:
         self._descending = False
         self._touchdown_z = 0.0  # the landed foot's held height at its touchdown [m]
         self._lowered = False  # the landed foot's hold lowered since it last bore load
+        #: The swing foot's tilt: its start rotation and the rotation vector to its landing tilt.
+        self._swing_tilt: tuple[np.ndarray, np.ndarray] | None = None
         #: Ground normal (world, unit) under each foot that the stance-ankle compensator aims the
         #: sole at: None the vertical; with ground_adaptation the landed foot's settled normal.
         self._ground_normal: dict[str, tuple[float, float, float] | None] = {s: None for s in SIDES}
@@ -430,6 +432,13 @@ class WalkingController:
                 replace(self.walk_gait, landing_height=land_z),
                 replace(self.stop_gait, landing_height=land_z),
             )
+        if p.ground_adaptation and not self.turning:
+            # the swing foot turns from its tilt to the stance foot's held one (the ground ahead
+            # is unknown: its best guess is the ground under the stance foot, as for the height)
+            swing_name = _other(self.stance)
+            r0 = getattr(self.targets, f"{swing_name}_foot_rotation").copy()
+            r1 = getattr(self.targets, f"{self.stance}_foot_rotation").copy()
+            self._swing_tilt = (r0, pin.log3(r0.T @ r1))
         if p.ground_adaptation and p.constant_height:
             z_to = self.z_walk + (land_z - self.sole_z_home)
             self._z_ramp = (self.z_ref, z_to, t, p.swing_duration)
@@ -652,6 +661,10 @@ class WalkingController:
     def _begin_double(self, t: float) -> None:
         self._ds_base = self.stance
         self._descending = False
+        if self._swing_tilt is not None:  # the tilt reached, whatever the touchdown time
+            r0, w = self._swing_tilt
+            setattr(self.targets, f"{_other(self.stance)}_foot_rotation", r0 @ pin.exp3(w))
+            self._swing_tilt = None
         adapt = self.params.ground_adaptation
         for i, s in enumerate(SIDES):
             self._feet_hold[s] = self._sole(i).translation.copy()
@@ -856,6 +869,11 @@ class WalkingController:
                 swing_pos[:2] = spw[0, :2]
                 sv = sv.copy()
                 sv[0, :2] = svw[0, :2] / f if t - t0s < f * self.swing.duration else 0.0
+            if self._swing_tilt is not None:  # over the swing's horizontal motion
+                r0, w = self._swing_tilt
+                f = p.landing_xy_fraction * self.swing.duration
+                u = min(max((t - self.swing.t0) / f, 0.0), 1.0)
+                setattr(tg, f"{swing_name}_foot_rotation", r0 @ pin.exp3(w * (u * u * (3.0 - 2.0 * u))))
             if self._descending:  # late touchdown: straight down from the planned landing
                 v_down = p.touchdown_descent_speed
                 swing_pos = swing_pos.copy()
