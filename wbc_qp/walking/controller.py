@@ -194,6 +194,8 @@ class WalkingController:
         self._descending = False
         self._touchdown_z = 0.0  # the landed foot's held height at its touchdown [m]
         self._lowered = False  # the landed foot's hold lowered since it last bore load
+        #: Whether each foot's held pose was last set resting flat (measured, _settle_landed).
+        self._flat = {s: False for s in SIDES}
         #: The swing foot's tilt: its start rotation and the rotation vector to its landing tilt.
         self._swing_tilt: tuple[np.ndarray, np.ndarray] | None = None
         #: Ground normal (world, unit) under each foot that the stance-ankle compensator aims the
@@ -433,12 +435,14 @@ class WalkingController:
                 replace(self.stop_gait, landing_height=land_z),
             )
         if p.ground_adaptation and not self.turning:
-            # the swing foot turns from its tilt to the stance foot's held one (the ground ahead
-            # is unknown: its best guess is the ground under the stance foot, as for the height)
+            # the swing foot turns from its tilt to the stance foot's held one once that rested
+            # flat (the ground ahead is unknown: its best guess is the ground under the stance
+            # foot, as for the height)
             swing_name = _other(self.stance)
             r0 = getattr(self.targets, f"{swing_name}_foot_rotation").copy()
-            r1 = getattr(self.targets, f"{self.stance}_foot_rotation").copy()
-            self._swing_tilt = (r0, pin.log3(r0.T @ r1))
+            if self._flat[self.stance]:  # (a stance foot left on an edge keeps the swing's tilt)
+                r1 = getattr(self.targets, f"{self.stance}_foot_rotation").copy()
+                self._swing_tilt = (r0, pin.log3(r0.T @ r1))
         if p.ground_adaptation and p.constant_height:
             z_to = self.z_walk + (land_z - self.sole_z_home)
             self._z_ramp = (self.z_ref, z_to, t, p.swing_duration)
@@ -677,6 +681,7 @@ class WalkingController:
             self._ground_normal[landed] = (nx, ny, nz)
         self._touchdown_z = float(self._feet_hold[_other(self.stance)][2])
         self._lowered = False
+        self._flat[_other(self.stance)] = False
         rec = self.step_records[-1]
         rec["landing"] = self._feet_hold[_other(self.stance)][:2].tolist()
         rec["touchdown"] = t - self.step_t0
@@ -730,9 +735,11 @@ class WalkingController:
                 setattr(self.targets, name, rot)
                 nx, ny, nz = rot[:, 2].tolist()
                 self._ground_normal[side] = (nx, ny, nz)
+                self._flat[side] = True
             return
         if k == 0.0:
             return
+        self._flat[side] = False
         dt = 1.0 / p.control_rate
         d_pitch, d_roll = -k * ex * dt, k * ey * dt
         rot = getattr(self.targets, name) @ pin.rpy.rpyToMatrix(d_roll, d_pitch, 0.0)
