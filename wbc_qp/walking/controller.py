@@ -192,6 +192,12 @@ class WalkingController:
         self._gaits = (self.walk_gait, self.stop_gait)
         self._z_ramp: tuple[float, float, float, float] | None = None
         self._descending = False
+        self._touchdown_z = 0.0  # the landed foot's held height at its touchdown [m]
+        self._lowered = False  # the landed foot's hold lowered since it last bore load
+        #: Whether each foot's held pose was last set resting flat (measured, _settle_landed).
+        self._flat = {s: False for s in SIDES}
+        #: The swing foot's tilt: its start rotation and the rotation vector to its landing tilt.
+        self._swing_tilt: tuple[np.ndarray, np.ndarray] | None = None
         #: Ground normal (world, unit) under each foot that the stance-ankle compensator aims the
         #: sole at: None the vertical; with ground_adaptation the landed foot's settled normal.
         self._ground_normal: dict[str, tuple[float, float, float] | None] = {s: None for s in SIDES}
@@ -431,6 +437,15 @@ class WalkingController:
         #: Landing height of this step's swing [m] (0: level ground; ground adaptation: the
         #: stance sole's measured height), also for the feedback replans' retargeted swings.
         self._land_z = land_z
+        if p.ground_adaptation and not self.turning:
+            # the swing foot turns from its tilt to the stance foot's held one once that rested
+            # flat (the ground ahead is unknown: its best guess is the ground under the stance
+            # foot, as for the height)
+            swing_name = _other(self.stance)
+            r0 = getattr(self.targets, f"{swing_name}_foot_rotation").copy()
+            if self._flat[self.stance]:  # (a stance foot left on an edge keeps the swing's tilt)
+                r1 = getattr(self.targets, f"{self.stance}_foot_rotation").copy()
+                self._swing_tilt = (r0, pin.log3(r0.T @ r1))
         if p.ground_adaptation and p.constant_height:
             z_to = self.z_walk + (land_z - self.sole_z_home)
             self._z_ramp = (self.z_ref, z_to, t, p.swing_duration)
@@ -667,49 +682,83 @@ class WalkingController:
     def _begin_double(self, t: float) -> None:
         self._ds_base = self.stance
         self._descending = False
+        if self._swing_tilt is not None:  # the tilt reached, whatever the touchdown time
+            r0, w = self._swing_tilt
+            setattr(self.targets, f"{_other(self.stance)}_foot_rotation", r0 @ pin.exp3(w))
+            self._swing_tilt = None
         adapt = self.params.ground_adaptation
         for i, s in enumerate(SIDES):
             self._feet_hold[s] = self._sole(i).translation.copy()
             if not adapt:
                 self._feet_hold[s][2] = 0.0
-        if adapt and not self.turning:  # the landed foot keeps the tilt it landed with
+        if adapt and not self.turning:  # the landed foot keeps its commanded tilt until settled
             landed = _other(self.stance)
-            rot = self._sole(SIDES.index(landed)).rotation.copy()
+            rot = getattr(self.targets, f"{landed}_foot_rotation")
             nx, ny, nz = rot[:, 2].tolist()
             self._ground_normal[landed] = (nx, ny, nz)
-            if landed == "left":
-                self.targets.left_foot_rotation = rot
-            else:
-                self.targets.right_foot_rotation = rot
+        self._touchdown_z = float(self._feet_hold[_other(self.stance)][2])
+        self._lowered = False
+        self._flat[_other(self.stance)] = False
         rec = self.step_records[-1]
         rec["landing"] = self._feet_hold[_other(self.stance)][:2].tolist()
         rec["touchdown"] = t - self.step_t0
         self.phase = Phase.STOP_DOUBLE if self.phase == Phase.STOP_SINGLE else Phase.DOUBLE
 
     def _settle_landed(self, meas: Measurement) -> None:
-        """Unknown ground: tilt the landed foot's held rotation toward the ground while its
-        centre of pressure sits near an edge of the sole (the foot rests on that edge, not
-        flat): a CoP admittance, ``landing_cop_rate`` [rad/(m s)] times the CoP's distance beyond
-        70 % of the sole's half-length (half-width); the compensator (4.14) then aims the sole at
-        that tilt's normal."""
+        """Unknown ground: the landed foot's held pose settles onto the ground during the double
+        support (beyond the thesis; the compensator (4.14) aims the sole at the held normal).
+
+        * Unloaded (normal force at most ``contact_threshold``: the foot bounced, or touched down
+          on its heel or toe above the sole plane): its held height is lowered at
+          ``touchdown_descent_speed``, at most ``touchdown_max_descent`` below its touchdown,
+          and held at its measured height once it bears load again.
+        * Loaded, centre of pressure near an edge (beyond 70 % of the sole's half-length or
+          half-width: the foot rests on that edge): a CoP admittance tilts the held rotation,
+          ``landing_cop_rate`` [rad/(m s)] times the CoP's distance beyond that band.
+        * Loaded (normal force at least ``touchdown_force``), CoP inside that band: the foot
+          rests flat on the ground (a sole touching it along an edge only has its CoP on that
+          edge, whatever the load), so its measured rotation and height are the ground's; they
+          become the held pose. (The rotation measured at the first contact is not: it carries
+          the swing's pitch error, 2-4 deg on Talos at 0.3 m steps, which held as the ground's
+          tilt leaned the robot about its next stance ankle.)"""
         side = _other(self.stance)
         i = SIDES.index(side)
         w = meas.foot_wrenches[i]
         fz = float(w[2])
-        if fz <= self.params.contact_threshold:
+        p = self.params
+        if fz <= p.contact_threshold:
+            # the foot has left the ground again (it bounced, or its touchdown was on an edge
+            # above the sole plane): keep lowering it, as a late touchdown, until it bears load
+            hold = self._feet_hold[side]
+            if self._touchdown_z - hold[2] < p.touchdown_max_descent:
+                hold[2] -= p.touchdown_descent_speed / p.control_rate
+                self._lowered = True
             return
+        if self._lowered:  # back on the ground: held where it is, not pressed further down
+            self._feet_hold[side][2] = float(self._sole(i).translation[2])
+            self._lowered = False
         lx, ly = -float(w[4]) / fz, float(w[3]) / fz
         r = self.robot.feet[side]
         cx, cy = 0.5 * (r.x_max + r.x_min), 0.5 * (r.y_max + r.y_min)
         hx, hy = 0.5 * (r.x_max - r.x_min), 0.5 * (r.y_max - r.y_min)
         ex = max(abs(lx - cx) - 0.7 * hx, 0.0) * math.copysign(1.0, lx - cx)
         ey = max(abs(ly - cy) - 0.7 * hy, 0.0) * math.copysign(1.0, ly - cy)
-        k = self.params.landing_cop_rate
-        if (ex == 0.0 and ey == 0.0) or k == 0.0:
-            return
-        dt = 1.0 / self.params.control_rate
-        d_pitch, d_roll = -k * ex * dt, k * ey * dt
+        k = p.landing_cop_rate
         name = "left_foot_rotation" if side == "left" else "right_foot_rotation"
+        if ex == 0.0 and ey == 0.0:
+            if fz >= p.touchdown_force:
+                self._feet_hold[side][2] = float(self._sole(i).translation[2])
+                rot = self._sole(i).rotation.copy()
+                setattr(self.targets, name, rot)
+                nx, ny, nz = rot[:, 2].tolist()
+                self._ground_normal[side] = (nx, ny, nz)
+                self._flat[side] = True
+            return
+        if k == 0.0:
+            return
+        self._flat[side] = False
+        dt = 1.0 / p.control_rate
+        d_pitch, d_roll = -k * ex * dt, k * ey * dt
         rot = getattr(self.targets, name) @ pin.rpy.rpyToMatrix(d_roll, d_pitch, 0.0)
         setattr(self.targets, name, rot)
         nx, ny, nz = rot[:, 2].tolist()
@@ -843,6 +892,11 @@ class WalkingController:
                 swing_pos[:2] = spw[0, :2]
                 sv = sv.copy()
                 sv[0, :2] = svw[0, :2] / f if t - t0s < f * self.swing.duration else 0.0
+            if self._swing_tilt is not None:  # over the swing's horizontal motion
+                r0, w = self._swing_tilt
+                f = p.landing_xy_fraction * self.swing.duration
+                u = min(max((t - self.swing.t0) / f, 0.0), 1.0)
+                setattr(tg, f"{swing_name}_foot_rotation", r0 @ pin.exp3(w * (u * u * (3.0 - 2.0 * u))))
             if self._descending:  # late touchdown: straight down from the planned landing
                 v_down = p.touchdown_descent_speed
                 swing_pos = swing_pos.copy()
