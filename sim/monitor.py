@@ -25,6 +25,8 @@ from wbc_qp.walking import ControllerStatus
 
 __all__ = ["Fall", "FallCause", "FallMonitor"]
 
+_SUM = np.add.reduce  # (the ufunc's own reduce: ndarray.sum adds a Python-level wrapper)
+
 
 class FallCause(str, Enum):
     """Why a walk ended in a fall (the value is the JSON string)."""
@@ -72,22 +74,39 @@ class FallMonitor:
         m = plant.model
         self._allowed = np.zeros(m.ngeom, dtype=bool)
         self._allowed[plant.foot_geom] = True
+        # Per geom: 1 a foot, 2 a geom of the world body (ground, terrain), 0 any other part of
+        # the robot. A contact is allowed when the product of its two codes is 1 (foot on foot)
+        # or 2 (foot on the world): one side a foot, the other not another part of the robot.
+        code = np.where(m.geom_bodyid == 0, 2, 0)
+        code[plant.foot_geom] = 1
+        self._code: list[int] = code.tolist()
+        self._data = plant.data
+        self._base_z = (plant.data.xpos, plant.base_id)
         self._zmp_outside_since: float | None = None
         self._ticks = 0
 
     def before_tick(self) -> Fall | None:
         """Checks on the plant's state before the controller runs (finite, base, contacts)."""
-        d = self.plant.data
-        t = float(d.time)
-        if not (math.isfinite(float(d.qpos.sum())) and math.isfinite(float(d.qvel.sum()))):
-            return Fall(t, FallCause.SIMULATION_UNSTABLE, "non-finite state")
-        if self.plant.base_height() < self.fall_base_height:
-            return Fall(t, FallCause.BASE_HEIGHT)
-        if self._ticks % self.contact_check_every == 0:
-            other = self._link_contact()
+        d = self._data
+        if not (math.isfinite(float(_SUM(d.qpos))) and math.isfinite(float(_SUM(d.qvel)))):
+            return Fall(float(d.time), FallCause.SIMULATION_UNSTABLE, "non-finite state")
+        xpos, base = self._base_z
+        if float(xpos[base, 2]) < self.fall_base_height:  # (MujocoPlant.base_height)
+            return Fall(float(d.time), FallCause.BASE_HEIGHT)
+        if self._ticks % self.contact_check_every == 0 and d.ncon and self._any_link_contact():
+            other = self._link_contact()  # (names the geom)
             if other is not None:
-                return Fall(t, FallCause.LINK_CONTACT, other)
+                return Fall(float(d.time), FallCause.LINK_CONTACT, other)
         return None
+
+    def _any_link_contact(self) -> bool:
+        """Whether a contact of MuJoCo's list is not allowed (the test of :meth:`_link_contact`
+        in plain integers, per contact: the product of its geoms' codes is 1 or 2)."""
+        code = self._code
+        for g1, g2 in self._data.contact.geom.tolist():
+            if code[g1] * code[g2] not in (1, 2):
+                return True
+        return False
 
     def _link_contact(self) -> str | None:
         """Name of a non-foot geom in contact with anything, or None."""

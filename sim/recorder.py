@@ -27,21 +27,34 @@ LOG_COLUMNS: dict[str, int] = {
     "stance_yaw": 1, "feet": 6, "contact": 2, "margin": 1, "margin_filtered": 1, "base_z": 1,
 }  # fmt: skip
 
-_WALK = (int(Phase.SINGLE), int(Phase.DOUBLE))
+_SINGLE, _DOUBLE, _START = int(Phase.SINGLE), int(Phase.DOUBLE), int(Phase.START)
 
 
 class _Decimated:
     """Rows appended every ``interval``-th call; at ``capacity`` rows, every other row is dropped
-    and the interval doubles (bounded memory, uniform spacing)."""
+    and the interval doubles (bounded memory, uniform spacing).
+
+    The columns are views of one (rows, total width) matrix: a row is written by one assignment
+    (:meth:`append`)."""
 
     def __init__(self, columns: dict[str, int], capacity: int, interval: int, rows: int) -> None:
         self.capacity = max(2, capacity)
         n = max(2, min(self.capacity, rows))
-        self.data = {k: np.full((n, c), np.nan) for k, c in columns.items()}
+        self._columns = dict(columns)
+        self._width = sum(columns.values())
+        self._matrix = np.full((n, self._width), np.nan)
+        self._views()
         self.n = 0
         self.interval = max(1, interval)
         self._calls = 0
         self._size = n  # rows allocated
+
+    def _views(self) -> None:
+        self.data: dict[str, np.ndarray] = {}
+        c = 0
+        for k, w in self._columns.items():
+            self.data[k] = self._matrix[:, c : c + w]
+            c += w
 
     def due(self) -> bool:
         """Whether this call records a row (advances the call counter)."""
@@ -55,21 +68,26 @@ class _Decimated:
         if self.n >= size:
             if size < self.capacity:
                 grow = min(self.capacity, 2 * size)
-                for k, v in self.data.items():
-                    w = np.full((grow, v.shape[1]), np.nan)
-                    w[:size] = v
-                    self.data[k] = w
+                w = np.full((grow, self._width), np.nan)
+                w[:size] = self._matrix
+                self._matrix = w
+                self._views()
                 self._size = grow
             else:
                 half = self.n // 2
-                for v in self.data.values():
-                    v[:half] = v[0 : 2 * half : 2]
-                    v[half:] = np.nan
+                v = self._matrix
+                v[:half] = v[0 : 2 * half : 2]
+                v[half:] = np.nan
                 self.n = half
                 self.interval *= 2
         i = self.n
         self.n += 1
         return i
+
+    def append(self, values: list[float]) -> None:
+        """Write the next row: all columns in order, flattened (``total width`` floats)."""
+        i = self.row()  # (first: it may replace the matrix)
+        self._matrix[i] = values
 
     def view(self) -> dict[str, np.ndarray]:
         return {k: v[: self.n].copy() for k, v in self.data.items()}
@@ -96,7 +114,13 @@ class WalkRecorder:
         self.plant = plant
         self._sites = [int(i) for i in plant.sole_site]
         self._log = _Decimated(LOG_COLUMNS, max_log_rows, log_every, expected_ticks // log_every + 2)
-        self._ticks_ns = _Decimated({"ns": 1}, max_tick_samples, 1, expected_ticks + 2)
+        # Tick times [ns] as a plain list (one append a tick), decimated like the log when full.
+        self._ns: list[int] = []
+        self._ns_capacity = max(2, max_tick_samples)
+        self._ns_interval = 1
+        self._ns_calls = 0
+        self._site_xpos = plant.data.site_xpos
+        self._qpos = plant.data.qpos
         self._acc = [0.0] * 7  # sums: com xy², com z², zmp f², zmp raw², n, swing², n_swing
         self.margin_min = math.inf
         self.margin_min_filtered = math.inf
@@ -111,13 +135,18 @@ class WalkRecorder:
 
     def tick(self, status: ControllerStatus, tick_ns: int) -> None:
         """Record one control tick (after the controller's update)."""
-        tn = self._ticks_ns
-        if tn.due():
-            i = tn.row()
-            tn.data["ns"][i, 0] = tick_ns
+        # (plain floats and local names: this runs every tick, beside the controller)
+        calls = self._ns_calls
+        self._ns_calls = calls + 1
+        if calls % self._ns_interval == 0:
+            ns = self._ns
+            if len(ns) >= self._ns_capacity:  # full: every other sample, half the rate
+                ns[:] = ns[0 : 2 * (len(ns) // 2) : 2]
+                self._ns_interval *= 2
+            ns.append(tick_ns)
         ph = status.phase
         i_st = 0 if status.stance == "left" else 1
-        if ph in _WALK:
+        if ph == _SINGLE or ph == _DOUBLE:
             a = self._acc
             cx, cy, cz = status.com.tolist()
             rx, ry = status.com_ref.tolist()
@@ -129,18 +158,24 @@ class WalkRecorder:
             a[2] += (fx - px) ** 2 + (fy - py) ** 2
             a[3] += (zx - px) ** 2 + (zy - py) ** 2
             a[4] += 1
-            if status.swing_ref is not None:
-                sx, sy, sz = self.plant.data.site_xpos[self._sites[1 - i_st]].tolist()
-                wx, wy, wz = status.swing_ref.tolist()
+            swing_ref = status.swing_ref
+            if swing_ref is not None:
+                sx, sy, sz = self._site_xpos[self._sites[1 - i_st]].tolist()
+                wx, wy, wz = swing_ref.tolist()
                 a[5] += (sx - wx) ** 2 + (sy - wy) ** 2 + (sz - wz) ** 2
                 a[6] += 1
-        if ph >= int(Phase.START):
-            if status.contact.any():  # no foot loaded: the ZMP is undefined (counted apart)
-                self.margin_min = min(self.margin_min, status.margin)
-                self.margin_min_filtered = min(self.margin_min_filtered, status.margin_filtered)
+        if ph >= _START:
+            c_left, c_right = status.contact.tolist()
+            if c_left or c_right:  # no foot loaded: the ZMP is undefined (counted apart)
+                m = status.margin
+                if m < self.margin_min:
+                    self.margin_min = m
+                m = status.margin_filtered
+                if m < self.margin_min_filtered:
+                    self.margin_min_filtered = m
             else:
                 self.no_contact_ticks += 1
-        (bx, by, bz), (tx, ty, tz) = status.base_position.tolist(), self.plant.data.qpos[0:3].tolist()
+        (bx, by, bz), (tx, ty, tz) = status.base_position.tolist(), self._qpos[0:3].tolist()
         err = math.sqrt((bx - tx) ** 2 + (by - ty) ** 2 + (bz - tz) ** 2)
         b = self._base_err
         b[0], b[1], b[2] = max(b[0], err), err, b[2] + err * err
@@ -149,33 +184,28 @@ class WalkRecorder:
         self.ticks += 1
 
     def _record(self, st: ControllerStatus, i_st: int) -> None:
-        lg = self._log.data
-        i = self._log.row()
-        lg = self._log.data
+        """One log row, the columns of :data:`LOG_COLUMNS` in order (one assignment)."""
         d = self.plant.data
-        sites = d.site_xpos[self.plant.sole_site]
-        lg["t"][i, 0] = st.t
-        lg["phase"][i, 0] = st.phase
-        lg["stance"][i, 0] = i_st
-        lg["com"][i] = st.com
-        lg["com_ref"][i, :2] = st.com_ref
-        lg["com_ref"][i, 2] = st.z_ref
-        lg["com_vel"][i] = st.com_velocity[:2]
-        lg["com_vel_ref"][i] = st.com_velocity_ref
-        lg["zmp"][i] = st.zmp_filtered
-        lg["zmp_raw"][i] = st.zmp_raw
-        lg["zmp_ref"][i] = st.zmp_ref
-        lg["swing"][i] = sites[1 - i_st]
-        if st.swing_ref is not None:
-            lg["swing_ref"][i] = st.swing_ref
-        lg["stance_foot"][i] = sites[i_st]
-        xm = d.site_xmat[self.plant.sole_site[i_st]]
-        lg["stance_yaw"][i, 0] = math.atan2(xm[3], xm[0])
-        lg["feet"][i] = sites.reshape(-1)
-        lg["contact"][i] = st.contact
-        lg["margin"][i, 0] = st.margin
-        lg["margin_filtered"][i, 0] = st.margin_filtered
-        lg["base_z"][i, 0] = self.plant.base_height()
+        sites = d.site_xpos[self.plant.sole_site].tolist()  # (left, right) xyz
+        nan = math.nan
+        xm = d.site_xmat[self.plant.sole_site[i_st]].tolist()
+        c_left, c_right = st.contact.tolist()
+        self._log.append(
+            [
+                st.t, st.phase, i_st,
+                *st.com.tolist(), *st.com_ref.tolist(), st.z_ref,
+                *st.com_velocity[:2].tolist(), *st.com_velocity_ref.tolist(),
+                *st.zmp_filtered.tolist(), *st.zmp_raw.tolist(), *st.zmp_ref.tolist(),
+                *sites[1 - i_st],
+                *(st.swing_ref.tolist() if st.swing_ref is not None else (nan, nan, nan)),
+                *sites[i_st],
+                math.atan2(xm[3], xm[0]),
+                *sites[0], *sites[1],
+                float(c_left), float(c_right),
+                st.margin, st.margin_filtered,
+                self.plant.base_height(),
+            ]
+        )  # fmt: skip
 
     def log(self) -> dict[str, np.ndarray]:
         """The recorded series (copies), rows every :attr:`log_interval` ticks."""
@@ -185,7 +215,7 @@ class WalkRecorder:
         """RMS errors [m], margins [m], tick times [µs] and counts."""
         a = self._acc
         n = a[4]
-        us = self._ticks_ns.data["ns"][: self._ticks_ns.n, 0] / 1e3
+        us = np.array(self._ns, dtype=float) / 1e3
         return {
             "com_rms_xy": math.sqrt(a[0] / n) if n else math.nan,
             "com_rms_z": math.sqrt(a[1] / n) if n else math.nan,

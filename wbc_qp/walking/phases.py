@@ -33,13 +33,17 @@ class Phase(IntEnum):
     @property
     def single_support(self) -> bool:
         """One foot on the ground."""
-        return self in (Phase.SINGLE, Phase.STOP_SINGLE)
+        return self in _SINGLE_SUPPORT
 
     @property
     def double_support_of_step(self) -> bool:
         """The double support that ends a step."""
-        return self in (Phase.DOUBLE, Phase.STOP_DOUBLE)
+        return self in _DOUBLE_OF_STEP
 
+
+# (sets built once: a member lookup on the enum class costs more than the test itself)
+_SINGLE_SUPPORT = frozenset((Phase.SINGLE, Phase.STOP_SINGLE))
+_DOUBLE_OF_STEP = frozenset((Phase.DOUBLE, Phase.STOP_DOUBLE))
 
 #: Phase names in code order (the log's phase column).
 PHASE_NAMES: tuple[str, ...] = tuple(p.name.lower() for p in Phase)

@@ -64,19 +64,26 @@ def hull_margins(points: list[tuple[float, float]], queries: list[tuple[float, f
     :func:`polygon_margins`.
     """
     pts = sorted(set(points))
-
-    def turn(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
+    # (the turn test (a - o) x (b - o) <= 0 inlined: this runs every double-support tick)
     lower: list[tuple[float, float]] = []
     for pt in pts:
-        while len(lower) >= 2 and turn(lower[-2], lower[-1], pt) <= 0.0:
-            lower.pop()
+        bx, by = pt
+        while len(lower) >= 2:
+            (ox, oy), (ax, ay) = lower[-2], lower[-1]
+            if (ax - ox) * (by - oy) - (ay - oy) * (bx - ox) <= 0.0:
+                lower.pop()
+            else:
+                break
         lower.append(pt)
     upper: list[tuple[float, float]] = []
     for pt in reversed(pts):
-        while len(upper) >= 2 and turn(upper[-2], upper[-1], pt) <= 0.0:
-            upper.pop()
+        bx, by = pt
+        while len(upper) >= 2:
+            (ox, oy), (ax, ay) = upper[-2], upper[-1]
+            if (ax - ox) * (by - oy) - (ay - oy) * (bx - ox) <= 0.0:
+                upper.pop()
+            else:
+                break
         upper.append(pt)
     hull = lower[:-1] + upper[:-1]
     if len(hull) < 3:
