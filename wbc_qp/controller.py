@@ -662,9 +662,10 @@ class WholeBodyController:
         self.last_problem = QpProblem(h_mat, c_vec, g, hg, None, None, lo, up)
         res = solver.solve(self.last_problem, self._slack_rows)
         self.last_qp = res
-        if n != nj:
-            self.last_slack = res.x[nj:].copy()
-            self.stats.max_slack = max(self.stats.max_slack, float(self.last_slack.max()))
-            if float(self.last_slack.max()) > 1e-9:
-                self.stats.slack_ticks += 1
+        if n == nj:
+            return res.x
+        self.last_slack = res.x[nj:].copy()
+        self.stats.max_slack = max(self.stats.max_slack, float(self.last_slack.max()))
+        if float(self.last_slack.max()) > 1e-9:
+            self.stats.slack_ticks += 1
         return res.x[:nj]

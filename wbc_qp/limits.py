@@ -42,6 +42,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+try:  # the clip ufunc itself (np.clip adds Python-level wrappers): min(max(x, lo), hi)
+    from numpy._core.umath import clip as _CLIP
+except ImportError:  # numpy < 2
+    from numpy.core.umath import clip as _CLIP
+
 from .exceptions import WbcInputError, check_positive
 
 VELOCITY_MODES = ("reference_rate", "increment", "none")
@@ -234,8 +239,7 @@ class JointLimits:
             if len(self._half) > 8:
                 self._half.clear()
             half = self._half[step] = self.velocity * step
-        both = np.maximum(self._stacked, anchor - half)
-        np.minimum(both, anchor + half, out=both)
+        both = _CLIP(self._stacked, anchor - half, anchor + half)  # min(max(., lo), hi)
         both -= q
         both *= inv
         return Bounds(both[0], both[1])

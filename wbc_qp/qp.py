@@ -38,6 +38,7 @@ from .exceptions import QpSolveError, WbcInputError, check_positive
 
 _OSQP_NEW_NAMES = int(osqp.__version__.split(".")[0]) >= 1
 _OSQP_INF = 1e30
+_REJECTED = object()  # _OsqpWorkspace.solve_box: OSQP refused the data
 
 
 @dataclass(frozen=True)
@@ -262,6 +263,30 @@ class _OsqpWorkspace:
             lo[n + m_g : n + m_g + m_a] = p.b
             up[n + m_g : n + m_g + m_a] = p.b
 
+    def solve_box(self, h: np.ndarray, c: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Any:
+        """:meth:`solve` of a problem with the box alone (no G, no A), the per-tick case, once
+        the solver is set up under OSQP 1.x: the same data written and the same calls to the
+        extension, without the general path's branches. Returns the extension (its ``info`` and
+        ``solution``), or None when :meth:`solve` must run (first call, older OSQP)."""
+        ext = self._ext
+        if ext is None or self.m_g or self.m_a:
+            return None
+        np.take(h, self._p_flat, out=self._px_head)
+        self._q_head[:] = c
+        np.maximum(lower, -_OSQP_INF, out=self._l_head)
+        np.minimum(upper, _OSQP_INF, out=self._u_head)
+        # (a nonzero exit flag: OSQP rejected the data and kept the previous problem)
+        if ext.update_data_vec(q=self._q, l=self._l, u=self._u) or ext.update_data_mat(
+            P_x=self._px, P_i=None, A_x=None, A_i=None
+        ):
+            return _REJECTED
+        ext.solve()
+        return ext
+
+    def _rejected(self, status: str) -> tuple[np.ndarray, np.ndarray, str, int, int]:
+        """The result of data OSQP refused (status_val 0: not solved, the caller fails)."""
+        return np.full(self.n, np.nan), np.full(self.m, np.nan), status, 0, 0
+
     def solve(self, p: QpProblem) -> tuple[np.ndarray, np.ndarray, str, int, int]:
         """Returns (x, y, status, status_val, iterations) without the anchor."""
         self._fill(p)
@@ -269,24 +294,31 @@ class _OsqpWorkspace:
         if self.solver is None:
             pm = sp.csc_matrix((self._px.copy(), *self._p_pattern), shape=(n_o, n_o))
             am = sp.csc_matrix((self._ax.copy(), *self._a_pattern), shape=(m_o, n_o))
-            self.solver = osqp.OSQP()
-            self.solver.setup(
-                P=pm,
-                q=self._q.copy(),
-                A=am,
-                l=self._l.copy(),
-                u=self._u.copy(),
-                **self.settings.as_osqp_kwargs(),
-            )
+            solver = osqp.OSQP()
+            try:
+                solver.setup(
+                    P=pm,
+                    q=self._q.copy(),
+                    A=am,
+                    l=self._l.copy(),
+                    u=self._u.copy(),
+                    **self.settings.as_osqp_kwargs(),
+                )
+            except (ValueError, osqp.OSQPException) as exc:  # data rejected (e.g. lower > upper)
+                return self._rejected(f"OSQP setup rejected the problem data ({exc!r})")
+            self.solver = solver
             self._ext = getattr(self.solver, "_solver", None) if _OSQP_NEW_NAMES else None
         elif self._ext is not None:
             # OSQP 1.x: the extension's own update/solve, as ``OSQP.update``/``OSQP.solve`` call
             # them (same order, vectors already clipped to +-OSQP_INFTY by ``_fill``) without the
             # wrapper's per-call bookkeeping (derivative cache, info namespace): ~35 µs a tick.
-            self._ext.update_data_vec(q=self._q, l=self._l, u=self._u)
-            # A = [I; anchor] alone is constant: only P changes then
+            # A = [I; anchor] alone is constant: only P changes then. A nonzero exit flag: OSQP
+            # rejected the data and kept the previous problem.
             a_x = self._ax if (self.m_g or self.m_a) else None
-            self._ext.update_data_mat(P_x=self._px, P_i=None, A_x=a_x, A_i=None)
+            if self._ext.update_data_vec(q=self._q, l=self._l, u=self._u) or (
+                self._ext.update_data_mat(P_x=self._px, P_i=None, A_x=a_x, A_i=None)
+            ):
+                return self._rejected("OSQP rejected the problem data (update exit flag)")
         else:
             self.solver.update(Px=self._px, Ax=self._ax, q=self._q, l=self._l, u=self._u)
         ext = self._ext
@@ -338,6 +370,8 @@ class QpSolver:
         self._last_dual: np.ndarray | None = None
         self._daqp_buffers: dict[tuple[int, int, int], tuple] = {}
         self._daqp: Any = None  # the daqp module, imported on first use
+        #: box-only problems take the inlined path (_check_box) once the workspace exists
+        self._osqp_box = self.native and solver == "osqp"
         if self.native:
             self._backend = self._solve_osqp_native if solver == "osqp" else self._solve_daqp_native
         else:
@@ -470,6 +504,21 @@ class QpSolver:
         solution).
         """
         self.n_solves += 1
+        lo, up = problem.lower, problem.upper
+        if (
+            self._osqp_box
+            and problem.G is None
+            and problem.A is None
+            and lo is not None
+            and up is not None
+        ):
+            n = problem.c.shape[0]
+            ws = self._workspaces.get((n, 0, 0))
+            ext = None if ws is None else ws.solve_box(problem.H, problem.c, lo, up)
+            if ext is _REJECTED:
+                self._fail(problem, "OSQP rejected the problem data (update exit flag)", {})
+            if ext is not None:
+                return self._check_box(problem, ext, n)
         n = problem.c.shape[0]
         m_g = 0 if problem.G is None else problem.G.shape[0]
         m_a = 0 if problem.A is None else problem.A.shape[0]
@@ -523,6 +572,46 @@ class QpSolver:
                 pr = 0.0
         self._last_x = x
         return QpResult(x, self.name, status, iters, pr, dr, z, y, z_box)
+
+    def _check_box(self, problem: QpProblem, ext: Any, n: int) -> QpResult:
+        """The checks of :meth:`solve` on a native OSQP solution of a box-only problem (no G, no
+        A, no slack): the same tests in the same order, inlined (the per-tick case)."""
+        info, sol = ext.info, ext.solution
+        status = str(info.status)
+        if info.status_val not in (1, 2):  # as _solve_osqp_native: solved (inaccurate) go on
+            self._fail(problem, status, {"iterations": int(info.iter)})
+        x, z_box = sol.x[:n], sol.y[:n]
+        lo, up, c = problem.lower, problem.upper, problem.c
+        # _box_violation (NaN for a non-finite x)
+        r = float(_MAX(np.maximum(lo - x, x - up)))
+        box = max(r, 0.0) if math.isfinite(r) else math.nan
+        # dual_residual: |H x + c + z_box|_inf
+        g = problem.H @ x
+        g += c
+        g += z_box
+        dr = float(_MAX(np.abs(g, out=g)))
+        x = np.array(x, dtype=float, copy=True)
+        p_tol, d_tol = self.primal_tol, self.dual_tol
+        dual_scale = 1.0 if dr <= d_tol else 1.0 + max(map(abs, c.tolist()))
+        box_scale = 1.0 if box <= p_tol or box != box else 1.0 + max(map(abs, x.tolist()))
+        if not (box <= p_tol * box_scale and dr <= d_tol * dual_scale):  # also catches NaN
+            self._fail(
+                problem,
+                f"{status}, residual check failed",
+                {
+                    "iterations": int(info.iter),
+                    "primal_residual": box,
+                    "dual_residual": dr,
+                    "dual_scale": 1.0 + max(map(abs, c.tolist())),
+                },
+            )
+        pr = box
+        if box > 0.0:  # project onto the box
+            np.maximum(x, lo, out=x)
+            np.minimum(x, up, out=x)
+            pr = 0.0
+        self._last_x = x
+        return QpResult(x, self.name, status, int(info.iter), pr, dr, None, None, z_box)
 
     def _fail(self, problem: QpProblem, status: str, details: dict[str, Any]) -> None:
         self.n_failures += 1

@@ -322,7 +322,7 @@ class StanceAnkleCompensator:
         m = config.model
         # Per side: parent joint of the ankle pitch, its placement rotation, and the velocity /
         # configuration indices of the two ankle joints, cached for the per-tick call.
-        self._joints: dict[str, tuple[int, Any, int, int, int, int]] = {}
+        self._joints: dict[str, tuple[np.ndarray, Any, int, int, int, int]] = {}
         data = m.createData()
         pin.framesForwardKinematics(m, data, pin.neutral(m))
         for side, fid in config.sole_frame.items():
@@ -338,7 +338,9 @@ class StanceAnkleCompensator:
                     f"{side} sole normal must be the ankle roll joint's z axis for (4.14)"
                 )
             self._joints[side] = (
-                int(m.parents[j5]),
+                # the parent joint's world rotation: a view of the configuration's Pinocchio
+                # data, which follows every evaluation (as Configuration's sole placements)
+                config.data.oMi[int(m.parents[j5])].rotation,
                 tuple(tuple(r) for r in np.array(m.jointPlacements[j5].rotation).tolist()),
                 int(m.idx_vs[j5]) - 6,
                 int(m.idx_vs[j6]) - 6,
@@ -361,14 +363,21 @@ class StanceAnkleCompensator:
         ``normal``: the unit world direction the sole normal is brought to (the ground's normal
         under a foot on a slope; beyond the thesis); default the vertical of (4.14).
         """
-        cfg = self.config
+        i5, d5, i6, d6 = self.increments(side, normal)
+        q_ref[i5] += d5
+        q_ref[i6] += d6
+
+    def increments(
+        self, side: str, normal: tuple[float, float, float] | None = None
+    ) -> tuple[int, float, float, float]:
+        """The two entries of :meth:`compensation` of ``side``: (index of the ankle pitch, its
+        increment [rad], index of the ankle roll, its increment [rad]) (see :meth:`add_to`)."""
         try:
-            parent_joint, placement, i5, i6, iq5, iq6 = self._joints[side]
+            rot, placement, i5, i6, iq5, iq6 = self._joints[side]
         except KeyError:
             raise WbcInputError(f"side must be 'left' or 'right', got {side!r}") from None
         # the target direction seen from the parent frame, n^T R_parent R_placement (for the
         # vertical: the last row of R_parent R_placement)
-        rot = cfg.data.oMi[parent_joint].rotation
         if normal is None:
             r2x, r2y, r2z = rot[2].tolist()
         else:
@@ -383,7 +392,6 @@ class StanceAnkleCompensator:
         wz = r2x * p02 + r2y * p12 + r2z * p22
         a = math.atan2(wx, wz)
         b = -math.asin(min(max(wy, -1.0), 1.0))
-        q = cfg.q
+        q = self.config.q
         g = self.gain
-        q_ref[i5] += g * (a - float(q[iq5]))
-        q_ref[i6] += g * (b - float(q[iq6]))
+        return i5, g * (a - q.item(iq5)), i6, g * (b - q.item(iq6))

@@ -258,8 +258,11 @@ class ComStackTask(StackTask):
     def fill_velocity(self, ctx: TickContext, velocity: np.ndarray) -> None:
         """The velocity rows of :meth:`fill` alone."""
         t = ctx.targets
-        e = t.com_position - ctx.config.com
-        velocity[:] = self._k * e if self._k is not None else self.task.gain @ e
+        if self._k is not None:  # (in place: no temporaries)
+            np.subtract(t.com_position, ctx.config.com, out=velocity)
+            velocity *= self._k
+        else:
+            velocity[:] = self.task.gain @ (t.com_position - ctx.config.com)
         if t.com_xy_velocity is not None:
             velocity[0:2] = t.com_xy_velocity
         if t.com_velocity is not None:

@@ -858,15 +858,14 @@ class WalkingController:
         if p.load_feedforward != "none":
             acc = c_acc if p.load_feedforward == "lipm" else None
             q_ref = q_ref + self.load_offset(support, p_ref, acc)
-        if p.ankle_compensator:
-            if q_ref is out.q_ref:  # (the WBC's own reference stays untouched)
-                q_ref = q_ref.copy()
+        if p.ankle_compensator:  # (in plain floats; the WBC's own reference stays untouched)
             n = self._ground_normal
-            if support == "double":
-                self.compensator.add_to(q_ref, "left", n["left"])
-                self.compensator.add_to(q_ref, "right", n["right"])
-            else:
-                self.compensator.add_to(q_ref, support, n[support])
+            qr = q_ref.tolist()
+            for side in ("left", "right") if support == "double" else (support,):
+                i5, d5, i6, d6 = self.compensator.increments(side, n[side])
+                qr[i5] += d5
+                qr[i6] += d6
+            q_ref = np.array(qr)
         # The stiffness scale is shared between commands until it changes (a new array then).
         self._command = JointCommand(q_ref, self._scale_out)
 
