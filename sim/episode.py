@@ -85,7 +85,8 @@ class Episode:
             return
         ctrl = self.controller
         try:
-            command = ctrl.update(self.plant.measure())
+            meas = self.plant.measure()
+            command = ctrl.update(meas)
         except ControllerError as exc:
             self._end(Fall(self.plant.time, FallCause.CONTROLLER_ERROR, str(exc)))
             return

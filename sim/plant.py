@@ -102,9 +102,8 @@ class MujocoPlant:
         False reads the F/T sensors without their configured noise (no draw of the generator)."""
         d = self.data
         base, quat, joints_q, lin, gyro, joints_v = self.state_map.read_parts(d)
-        # the wrench the sole exerts on its parent, site frame: (side, force|torque, xyz)
-        raw = self.sensors.raw(d, noise)
-        wrenches = np.negative(raw.reshape(2, 6))  # ground on foot: force, moment per side
+        # minus the wrench the sole exerts on its parent: ground on foot, force, moment per side
+        wrenches = self.sensors.ground_wrenches(d, noise)
         if self.imu is not None and noise:
             quat, gyro = self.imu.measure(quat, gyro)
         return Measurement(

@@ -171,6 +171,19 @@ class FootForceTorque:
             values[:, 1, :] += self._rng.normal(0.0, p.torque_noise_std, (2, 3))
         return values
 
+    def ground_wrenches(self, data: mujoco.MjData, noise: bool = True) -> np.ndarray:
+        """The ground's wrench on each foot, (2, 6) = (side, force xyz | moment xyz) in the site
+        frame [N, N m]: minus :meth:`raw` (the same noise draws; -(r + n) = -r - n exactly)."""
+        values = np.negative(data.sensordata[self._adr_index])  # a new array (12,)
+        p = self.params
+        if noise and (p.force_noise_std > 0.0 or p.torque_noise_std > 0.0):
+            v = values.reshape(2, 2, 3)
+            if p.force_noise_std > 0.0:
+                v[:, 0, :] -= self._rng.normal(0.0, p.force_noise_std, (2, 3))
+            if p.torque_noise_std > 0.0:
+                v[:, 1, :] -= self._rng.normal(0.0, p.torque_noise_std, (2, 3))
+        return values.reshape(2, 6)
+
     def read(self, data: mujoco.MjData) -> FootReading:
         """Ground reaction wrenches, contact flags, per-foot and combined ZMP (2.1).
 

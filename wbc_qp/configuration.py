@@ -158,14 +158,16 @@ class Configuration:
         A call with the configuration of the last call (bit for bit) keeps the cached kinematics:
         a loop that evaluates the state once and then calls the controller pays for it once.
         """
+        key = None
         if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self.q.shape:
             key = q.tobytes()
             if key == self._q_key:  # these very values were checked and evaluated last time
                 return self
         arr = self.check_q(q)
-        key = arr.tobytes()
-        if key == self._q_key:
-            return self
+        if key is None or arr is not q:
+            key = arr.tobytes()
+            if key == self._q_key:
+                return self
         self.q = arr.copy()
         m, d = self.model, self.data
         pin.computeJointJacobians(m, d, self.q)

@@ -27,8 +27,12 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
 from .configuration import Configuration, other_side
+
+_frame_jacobian = pin.getFrameJacobian
+_LWA = pin.LOCAL_WORLD_ALIGNED
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -81,8 +85,9 @@ class StanceKinematics:
         """Stance-fixed Jacobians at the configuration's last :meth:`Configuration.update`."""
         cfg = self.config
         swing = other_side(base_side)
-        j_f = cfg.frame_jacobian(cfg.sole_frame[base_side])
-        j_s = cfg.frame_jacobian(cfg.sole_frame[swing])
+        m, d = cfg.model, cfg.data  # (Configuration.frame_jacobian, called directly)
+        j_f = _frame_jacobian(m, d, cfg.sole_frame[base_side], _LWA)
+        j_s = _frame_jacobian(m, d, cfg.sole_frame[swing], _LWA)
         fx, fy, fz = cfg.sole_position[base_side].tolist()
         cx, cy, cz = cfg.com.tolist()
         sx, sy, sz = cfg.sole_position[swing].tolist()

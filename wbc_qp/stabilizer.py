@@ -192,6 +192,40 @@ class Stabilizer:
             oy = vy + sg * (ky * (ry - cy) - kzy * (py - zy))
             if math.isfinite(ox) and math.isfinite(oy):
                 return np.array((ox, oy))
+        return self._command_checked(com_ref, com_velocity_ref, zmp_ref, com, zmp)
+
+    def command_xy(
+        self,
+        com_ref: tuple[float, float],
+        com_velocity_ref: tuple[float, float],
+        zmp_ref: tuple[float, float],
+        com: tuple[float, float],
+        zmp: tuple[float, float],
+    ) -> tuple[float, float]:
+        """:meth:`command` on plain floats (x, y) [m], [m/s]: the per-tick form, the same
+        arithmetic; a non-finite input or command raises as :meth:`command` does."""
+        (rx, ry), (vx, vy), (px, py), (cx, cy), (zx, zy) = (
+            com_ref, com_velocity_ref, zmp_ref, com, zmp
+        )  # fmt: skip
+        (kx, ky), (kzx, kzy), sg = self._kc_f, self._kz_f, self._sign
+        ox = vx + sg * (kx * (rx - cx) - kzx * (px - zx))
+        oy = vy + sg * (ky * (ry - cy) - kzy * (py - zy))
+        if math.isfinite(ox) and math.isfinite(oy):
+            return ox, oy
+        out = self._command_checked(
+            *(np.array(a, dtype=float) for a in (com_ref, com_velocity_ref, zmp_ref, com, zmp))
+        )
+        return float(out[0]), float(out[1])  # (not reached: the checks raise)
+
+    def _command_checked(
+        self,
+        com_ref: np.ndarray,
+        com_velocity_ref: np.ndarray,
+        zmp_ref: np.ndarray,
+        com: np.ndarray,
+        zmp: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`command` with its input checks (the slow path, and the error messages)."""
         com_ref = _xy("com_ref", com_ref)
         com_velocity_ref = _xy("com_velocity_ref", com_velocity_ref)
         zmp_ref = _xy("zmp_ref", zmp_ref)
@@ -279,6 +313,18 @@ class ZmpLowPass:
                 xs = _vector("x", x, self.channels).tolist()  # raises
         else:
             xs = _vector("x", x, self.channels).tolist()
+        return np.array(self._step(xs))
+
+    def update_xy(self, x: float, y: float) -> tuple[float, float]:
+        """:meth:`update` of a two-channel filter on plain floats: the filtered (x, y)."""
+        if self.channels != 2 or not (math.isfinite(x) and math.isfinite(y)):
+            out = self.update(np.array((x, y), dtype=float))  # raises (bad input or channels)
+            return float(out[0]), float(out[1])
+        y0, y1 = self._step([x, y])
+        return y0, y1
+
+    def _step(self, xs: list[float]) -> tuple[float, ...]:
+        """One sample of the recursion on checked plain floats (channels,)."""
         if self._z is None:
             self.reset(np.array(xs))
         z = self._z
@@ -292,7 +338,7 @@ class ZmpLowPass:
             z0[1] = b1 * v - a1 * y1 + z1[1]
             z1[0] = b2 * u - a2 * y0
             z1[1] = b2 * v - a2 * y1
-            return np.array((y0, y1))
+            return y0, y1
         out = []
         for c, y in enumerate(xs):
             for (b0, b1, b2, _, a1, a2), (z0, z1) in zip(self._sections, z, strict=True):
@@ -301,7 +347,7 @@ class ZmpLowPass:
                 z0[c] = b1 * u - a1 * y + z1[c]
                 z1[c] = b2 * u - a2 * y
             out.append(y)
-        return np.array(out)
+        return tuple(out)
 
 
 class StanceAnkleCompensator:

@@ -58,18 +58,26 @@ from .parameters import (
     walk_reach,
 )
 from .phases import Phase
-from .sensing import measured_feet_zmp
+from .sensing import feet_zmp_floats
 from .support import support_margins
 from .types import ControllerStatus, JointCommand, Measurement, WalkingRobot
 
 __all__ = ["ControllerError", "WalkingController"]
 
 _GRAVITY = 9.81
+_SUM = np.add.reduce  # (the ufunc's own reduce: ndarray.sum adds a Python-level wrapper)
 
 
 class ControllerError(RuntimeError):
     """The control law could not produce a command (singular Jacobian, QP failure without
     fallback, non-finite measurement); a walk ends on it as a fall with this cause."""
+
+
+#: The contact flags (left, right) of the status, by value (read-only arrays, shared).
+_CONTACT = [[np.array((a, b)) for b in (False, True)] for a in (False, True)]
+for _row in _CONTACT:
+    for _flags in _row:
+        _flags.flags.writeable = False
 
 
 def _other(side: str) -> str:
@@ -137,6 +145,7 @@ class WalkingController:
         self._soft = {"left": False, "right": False}
         self._mass = float(pin.computeTotalMass(m))
         self._force = np.array([0.0, 0.0, self._mass * _GRAVITY])
+        self._force_xy = self._force[0:2]  # (a view)
         self._wrench = np.zeros(6)
         self._estimator: Any = None
         if p.base_state == "estimated":
@@ -315,13 +324,21 @@ class WalkingController:
         """World xy (4, 2) of foot ``i``'s contact rectangle corners."""
         return np.array(self._corners_xy(i))
 
-    def _corners_xy(self, i: int) -> list[tuple[float, float]]:
-        """World xy of foot ``i``'s contact rectangle corners, plain floats (4 x 2)."""
-        side = SIDES[i]
-        cfg = self._config
-        (r00, r01, _), (r10, r11, _), _ = cfg.sole_rotation[side].tolist()
-        tx, ty, _ = cfg.sole_position[side].tolist()
+    def _corners_xy(self, i: int, sole: tuple[list, list] | None = None) -> list[tuple[float, float]]:
+        """World xy of foot ``i``'s contact rectangle corners, plain floats (4 x 2); ``sole``:
+        its (rotation, position) as nested lists when already read (:meth:`_soles_floats`)."""
+        if sole is None:
+            side = SIDES[i]
+            cfg = self._config
+            sole = (cfg.sole_rotation[side].tolist(), cfg.sole_position[side].tolist())
+        ((r00, r01, _), (r10, r11, _), _), (tx, ty, _) = sole
         return [(r00 * cx + r01 * cy + tx, r10 * cx + r11 * cy + ty) for cx, cy in self._corners_list[i]]
+
+    def _soles_floats(self) -> tuple[tuple[list, list], tuple[list, list]]:
+        """(rotation 3 x 3, position 3) of each sole (left, right) as nested lists of floats,
+        at the last kinematics."""
+        r, p = self._config.sole_rotation, self._config.sole_position
+        return (r["left"].tolist(), p["left"].tolist()), (r["right"].tolist(), p["right"].tolist())
 
     # ------------------------------------------------------------------ stiffness
     def _soften(self, side: str, soft: bool) -> None:
@@ -355,10 +372,12 @@ class WalkingController:
         if com_acc is None:
             f[0] = f[1] = 0.0
         else:
-            f[0], f[1] = self._mass * com_acc[0], self._mass * com_acc[1]
+            np.multiply(com_acc, self._mass, out=self._force_xy)
         if support != "double":
             # One foot: τ = J_c^T f with J_c the stance-fixed CoM Jacobian (3.19) just evaluated.
-            return (self.wbc.last_jacobian[0:3].T @ f) * self._inv_kp
+            tau = f @ self.wbc.last_jacobian[0:3]
+            tau *= self._inv_kp
+            return tau
         pl, pr = cfg.sole_position["left"], cfg.sole_position["right"]
         e = pl[:2] - pr[:2]
         alpha = min(max(float((zmp_ref - pr[:2]) @ e / (e @ e)), 0.0), 1.0)
@@ -756,20 +775,26 @@ class WalkingController:
             q, v = self._state(meas, support_now)
         except WbcInputError as exc:
             raise ControllerError(f"measurement: {exc}") from exc
-        if not math.isfinite(float(q.sum()) + float(v.sum())):
+        if not math.isfinite(float(_SUM(q)) + float(_SUM(v))):
             raise ControllerError("measurement: non-finite state")
         com, vcom = self._kinematics(q, v)
-        cfg = self._config
-        fz_l, fz_r, c_left, c_right, zx, zy = measured_feet_zmp(
-            meas.foot_wrenches, cfg.sole_rotation, cfg.sole_position, p.contact_threshold
+        # the soles' placements as plain floats, once (the ZMP and the support corners)
+        soles = self._soles_floats()
+        fz_l, fz_r, c_left, c_right, zx, zy = feet_zmp_floats(
+            np.asarray(meas.foot_wrenches, dtype=float).tolist(),
+            (soles[0][0], soles[1][0]),
+            (soles[0][1], soles[1][1]),
+            p.contact_threshold,
         )
-        contact = np.array((c_left, c_right))
+        contact = _CONTACT[c_left][c_right]
         if c_left or c_right:
             zmp_raw = np.array((zx, zy))
             self._zmp_hold = zmp_raw
         else:  # no foot loaded: the ZMP is undefined; the filter holds its last input
             zmp_raw = self._zmp_hold
-        zmp_f = self.lowpass.update(zmp_raw)
+            zx, zy = zmp_raw.tolist()
+        fx, fy = self.lowpass.update_xy(zx, zy)
+        zmp_f = np.array((fx, fy))
 
         try:
             if not self._advance_phase(t, com, vcom, (fz_l, fz_r)):
@@ -785,8 +810,7 @@ class WalkingController:
         p_ref = ref.zmp(t)[0]
         c_ref, cv_ref, c_acc = c_ref[0], cv_ref[0], c_acc[0]
         tg = self.targets
-        tg.com_position[0] = c_ref[0]
-        tg.com_position[1] = c_ref[1]
+        tg.com_position[0:2] = c_ref
         if self.phase == Phase.START and p.com_height_offset:
             u = min(max((t - self.t_start) / p.start_duration, 0.0), 1.0)
             self.z_ref = self.z_home + p.com_height_offset * u * u * (3.0 - 2.0 * u)
@@ -795,13 +819,16 @@ class WalkingController:
             u = min(max((t - tz) / dz, 0.0), 1.0)
             self.z_ref = z0 + (z1 - z0) * u * u * (3.0 - 2.0 * u)
         tg.com_position[2] = self.z_ref
-        if p.stabilizer:
-            cmd = self.stabilizer_law.command(c_ref, cv_ref, p_ref, com[:2], zmp_f)
+        if p.stabilizer:  # (plain floats)
+            (rx, ry), (cx, cy, _) = cv_ref.tolist(), com.tolist()
+            ax, ay = self.stabilizer_law.command_xy(
+                c_ref.tolist(), (rx, ry), p_ref.tolist(), (cx, cy), (fx, fy)
+            )
             if p.com_damping:
-                (ax, ay), (rx, ry), (mx, my, _) = cmd.tolist(), cv_ref.tolist(), vcom.tolist()
+                mx, my, _ = vcom.tolist()
                 kv = p.com_damping
-                cmd = (ax + kv * (rx - mx), ay + kv * (ry - my))
-            tg.com_xy_velocity[:] = cmd
+                ax, ay = ax + kv * (rx - mx), ay + kv * (ry - my)
+            tg.com_xy_velocity[:] = (ax, ay)
         ph = self.phase
         swing_pos = None
         if ph.single_support:
@@ -871,9 +898,12 @@ class WalkingController:
 
         # --- support margins of the raw and filtered ZMP
         margin, margin_f = support_margins(  # (corners of the feet in contact only)
-            (self._corners_xy(0) if c_left else [], self._corners_xy(1) if c_right else []),
+            (
+                self._corners_xy(0, soles[0]) if c_left else [],
+                self._corners_xy(1, soles[1]) if c_right else [],
+            ),
             (c_left, c_right),
-            [zmp_raw.tolist(), zmp_f.tolist()],
+            [[zx, zy], [fx, fy]],
         )
 
         st = self.status
