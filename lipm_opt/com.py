@@ -227,7 +227,7 @@ class BoundedCom:
 
         The arrays are transposed views of (dim, N) buffers (not C-contiguous); a scalar t gives
         (1, dim) arrays."""
-        ts = scalar_time(t, self.knots[0])
+        ts = scalar_time(t, self._knot_list[0])  # (the knots as floats: no numpy indexing)
         if ts is not None:
             return self._evaluate_scalar(ts)
         zmp, xu, xs = self._components(t)

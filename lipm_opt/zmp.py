@@ -207,16 +207,15 @@ class PiecewiseZmp:
         """ZMP (der = 0, [m]) or its der-th time derivative [m/s^der] at times t, shape (N, dim)."""
         if der not in (0, 1, 2, 3):
             raise InvalidParameterError("der", "0, 1, 2 or 3", der)
-        tab = self._table(der)
         d = self.dim
-        ts = scalar_time(t, self.knots[0])
+        ts = scalar_time(t, self._knot_list[0])  # (the knots as floats: no numpy indexing)
         if ts is not None:
             k = bisect.bisect_right(self._knot_list, ts) - 1
             k = min(max(k, 0), self._last)
             s = ts - self._knot_list[k]
             cols = self._cols.get(der)
             if cols is None:
-                cols = self._cols[der] = tab.T.tolist()
+                cols = self._cols[der] = self._table(der).T.tolist()
             col = cols[k]  # plain floats: the per-tick case, the same arithmetic as below
             val = [
                 ((col[3 * d + i] * s + col[2 * d + i]) * s + col[d + i]) * s + col[i] for i in range(d)
@@ -224,7 +223,7 @@ class PiecewiseZmp:
             return np.array((val,))
         tt = check_times(t, self.knots[0])
         idx, s = self.locate(tt)
-        c = np.take(tab, idx, axis=1)
+        c = np.take(self._table(der), idx, axis=1)
         return (((c[3 * d :] * s + c[2 * d : 3 * d]) * s + c[d : 2 * d]) * s + c[:d]).T
 
     def __call__(self, t: object, der: int = 0) -> np.ndarray:

@@ -271,7 +271,7 @@ class _OsqpWorkspace:
         ext = self._ext
         if ext is None or self.m_g or self.m_a:
             return None
-        np.take(h, self._p_flat, out=self._px_head)
+        h.take(self._p_flat, out=self._px_head)  # (as np.take, without its Python wrappers)
         self._q_head[:] = c
         np.maximum(lower, -_OSQP_INF, out=self._l_head)
         np.minimum(upper, _OSQP_INF, out=self._u_head)
@@ -370,6 +370,7 @@ class QpSolver:
         self._last_dual: np.ndarray | None = None
         self._daqp_buffers: dict[tuple[int, int, int], tuple] = {}
         self._daqp: Any = None  # the daqp module, imported on first use
+        self._name = self.solver if self.native else f"{self.solver}/qpsolvers"
         #: box-only problems take the inlined path (_check_box) once the workspace exists
         self._osqp_box = self.native and solver == "osqp"
         if self.native:
@@ -382,7 +383,7 @@ class QpSolver:
     @property
     def name(self) -> str:
         """Solver label: ``"osqp"``, ``"daqp"`` (native) or ``"<name>/qpsolvers"``."""
-        return self.solver if self.native else f"{self.solver}/qpsolvers"
+        return self._name
 
     def reset(self) -> None:
         """Forget warm-start data and workspaces."""
@@ -611,7 +612,7 @@ class QpSolver:
             np.minimum(x, up, out=x)
             pr = 0.0
         self._last_x = x
-        return QpResult(x, self.name, status, int(info.iter), pr, dr, None, None, z_box)
+        return QpResult(x, self._name, status, int(info.iter), pr, dr, None, None, z_box)
 
     def _fail(self, problem: QpProblem, status: str, details: dict[str, Any]) -> None:
         self.n_failures += 1
