@@ -1,6 +1,6 @@
-"""The native OSQP path of box-only problems (the controller's per-tick QP): after the first solve
-sets the workspace up, :meth:`QpSolver.solve` takes an inlined path (``_check_box``). It must
-give what the general path gives and fail the same way.
+"""The native path of box-only problems (the controller's per-tick QP): native OSQP after the first
+solve sets its workspace up, native DAQP always, :meth:`QpSolver.solve` takes an inlined path
+(``_check_box``). It must give what the general path gives and fail the same way.
 
 References: the KKT residual with multipliers fitted independently (scipy ``lsq_linear``, as in
 ``test_wbc_qp_qp``), quadprog through qpsolvers (a second solver), and the general path of a
@@ -33,9 +33,9 @@ def box_calls(monkeypatch: pytest.MonkeyPatch) -> list[int]:
     calls: list[int] = []
     original = QpSolver._check_box
 
-    def spy(self: QpSolver, problem: QpProblem, ext: object, n: int) -> object:
-        calls.append(n)
-        return original(self, problem, ext, n)
+    def spy(self: QpSolver, problem: QpProblem, x: np.ndarray, *rest: object) -> object:
+        calls.append(x.shape[0])
+        return original(self, problem, x, *rest)
 
     monkeypatch.setattr(QpSolver, "_check_box", spy)
     return calls
@@ -92,7 +92,7 @@ def test_box_path_fails_like_the_general_path(box_calls: list[int]) -> None:
     ws.solver.update_settings(max_iter=1, polishing=False, warm_starting=False)
     with pytest.raises(QpSolveError, match="maximum iterations") as exc:
         capped.solve(box_problem(1))
-    assert box_calls == [12] and exc.value.details["iterations"] == 1
+    assert box_calls == [] and exc.value.details["iterations"] == 1
 
     # tolerances no solution meets: the general path (a first solve) and the inlined one (the
     # workspace set up with the default tolerances, then tightened) fail their residual check
@@ -104,4 +104,28 @@ def test_box_path_fails_like_the_general_path(box_calls: list[int]) -> None:
     with pytest.raises(QpSolveError, match="residual check failed") as exc:
         loose.solve(p)
     assert exc.value.details["dual_residual"] > 1e-300
-    assert box_calls == [12, 12]
+    assert box_calls == [12]
+
+
+@pytest.mark.skipif("daqp" not in available_solvers(), reason="daqp not installed")
+def test_daqp_box_path_matches_kkt_and_the_general_path(box_calls: list[int]) -> None:
+    """Native DAQP on box problems (every solve on the inlined path, warm-started from the last
+    active set): KKT-stationary, within the bounds, equal to DAQP through qpsolvers (the
+    general path) and to OSQP within 1e-7; an infeasible box raises QpSolveError."""
+    solver = QpSolver("daqp")
+    for seed in range(8):
+        p = box_problem(seed)
+        res = solver.solve(p)
+        assert np.all(res.x >= p.lower) and np.all(res.x <= p.upper)
+        primal, stat = kkt_residual(p, res.x)
+        assert primal == 0.0 and stat < 1e-8
+        general = QpSolver("daqp", native=False).solve(p)
+        np.testing.assert_allclose(res.x, general.x, atol=1e-9, rtol=0)
+        np.testing.assert_allclose(res.x, QpSolver("osqp").solve(p).x, atol=1e-7, rtol=0)
+        assert res.status == "solved" and res.z is None and res.y is None
+    assert box_calls == [12] * 8
+    p = box_problem(0)
+    with pytest.raises(QpSolveError) as exc:
+        solver.solve(p._replace(lower=p.upper + 1.0))
+    assert exc.value.status.startswith("exitflag")
+    assert solver._last_dual is None  # the failure forgot the warm start

@@ -371,8 +371,9 @@ class QpSolver:
         self._daqp_buffers: dict[tuple[int, int, int], tuple] = {}
         self._daqp: Any = None  # the daqp module, imported on first use
         self._name = self.solver if self.native else f"{self.solver}/qpsolvers"
-        #: box-only problems take the inlined path (_check_box) once the workspace exists
-        self._osqp_box = self.native and solver == "osqp"
+        #: box-only problems take the inlined path (_check_box): native OSQP once its workspace
+        #: exists, native DAQP always
+        self._box_path = solver if self.native else ""
         if self.native:
             self._backend = self._solve_osqp_native if solver == "osqp" else self._solve_daqp_native
         else:
@@ -507,19 +508,25 @@ class QpSolver:
         self.n_solves += 1
         lo, up = problem.lower, problem.upper
         if (
-            self._osqp_box
+            self._box_path
             and problem.G is None
             and problem.A is None
             and lo is not None
             and up is not None
         ):
             n = problem.c.shape[0]
+            if self._box_path == "daqp":
+                return self._solve_daqp_box(problem, n)
             ws = self._workspaces.get((n, 0, 0))
             ext = None if ws is None else ws.solve_box(problem.H, problem.c, lo, up)
             if ext is _REJECTED:
                 self._fail(problem, "OSQP rejected the problem data (update exit flag)", {})
             if ext is not None:
-                return self._check_box(problem, ext, n)
+                info, sol = ext.info, ext.solution
+                status, iters = str(info.status), int(info.iter)
+                if info.status_val not in (1, 2):  # as _solve_osqp_native: (inaccurate) go on
+                    self._fail(problem, status, {"iterations": iters})
+                return self._check_box(problem, sol.x[:n], sol.y[:n], status, iters)
         n = problem.c.shape[0]
         m_g = 0 if problem.G is None else problem.G.shape[0]
         m_a = 0 if problem.A is None else problem.A.shape[0]
@@ -574,14 +581,42 @@ class QpSolver:
         self._last_x = x
         return QpResult(x, self.name, status, iters, pr, dr, z, y, z_box)
 
-    def _check_box(self, problem: QpProblem, ext: Any, n: int) -> QpResult:
-        """The checks of :meth:`solve` on a native OSQP solution of a box-only problem (no G, no
-        A, no slack): the same tests in the same order, inlined (the per-tick case)."""
-        info, sol = ext.info, ext.solution
-        status = str(info.status)
-        if info.status_val not in (1, 2):  # as _solve_osqp_native: solved (inaccurate) go on
-            self._fail(problem, status, {"iterations": int(info.iter)})
-        x, z_box = sol.x[:n], sol.y[:n]
+    def _solve_daqp_box(self, problem: QpProblem, n: int) -> QpResult:
+        """:meth:`_solve_daqp_native` of a box-only problem (the same call and warm start), then
+        :meth:`_check_box`."""
+        daqp = self._daqp
+        if daqp is None:
+            import daqp
+
+            self._daqp = daqp
+        buf = self._daqp_buffers.get((n, 0, 0))
+        if buf is None:
+            buf = self._daqp_buffers[(n, 0, 0)] = (
+                np.empty((0, n)),
+                np.empty(n),
+                np.empty(n),
+                np.zeros(n, dtype=np.intc),
+            )
+        dual = self._last_dual
+        if dual is not None and dual.shape != (n,):
+            dual = None
+        x, _, exitflag, info = daqp.solve(
+            problem.H, problem.c, buf[0], problem.upper, problem.lower, buf[3], dual_start=dual
+        )
+        found = exitflag > 0
+        lam = info["lam"]
+        # warm start only from an active set: a dual start of zeros costs ~1 µs and saves nothing
+        self._last_dual = lam if found and lam.any() else None
+        status = "solved" if exitflag == 1 else f"exitflag {exitflag}"
+        if not found or x is None:
+            self._fail(problem, status, {"iterations": info["iterations"]})
+        return self._check_box(problem, x, lam[:n], status, info["iterations"])
+
+    def _check_box(
+        self, problem: QpProblem, x: np.ndarray, z_box: np.ndarray, status: str, iters: int
+    ) -> QpResult:
+        """The checks of :meth:`solve` on a native solution of a box-only problem (no G, no A,
+        no slack): the same tests in the same order, inlined (the per-tick case)."""
         lo, up, c = problem.lower, problem.upper, problem.c
         # _box_violation (NaN for a non-finite x)
         r = float(_MAX(np.maximum(lo - x, x - up)))
@@ -600,7 +635,7 @@ class QpSolver:
                 problem,
                 f"{status}, residual check failed",
                 {
-                    "iterations": int(info.iter),
+                    "iterations": iters,
                     "primal_residual": box,
                     "dual_residual": dr,
                     "dual_scale": 1.0 + max(map(abs, c.tolist())),
@@ -612,7 +647,7 @@ class QpSolver:
             np.minimum(x, up, out=x)
             pr = 0.0
         self._last_x = x
-        return QpResult(x, self._name, status, int(info.iter), pr, dr, None, None, z_box)
+        return QpResult(x, self._name, status, iters, pr, dr, None, None, z_box)
 
     def _fail(self, problem: QpProblem, status: str, details: dict[str, Any]) -> None:
         self.n_failures += 1
