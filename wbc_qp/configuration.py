@@ -142,8 +142,8 @@ class Configuration:
         if arr.shape != (nq,):
             raise WbcInputError(f"q must have shape ({nq},), got {arr.shape}")
         quat = arr[3:7]
-        norm2 = float(quat @ quat)
-        if not math.isfinite(float(arr @ arr)):  # NaN/inf (or |q| > 1e154) propagate to the sum
+        norm2 = float(quat.dot(quat))
+        if not math.isfinite(float(arr.dot(arr))):  # NaN/inf (or |q| > 1e154) propagate to the sum
             raise WbcInputError(f"q must be finite (no NaN/inf) with shape ({nq},), got {arr}")
         if abs(math.sqrt(norm2) - 1.0) > QUATERNION_TOL:
             raise WbcInputError(

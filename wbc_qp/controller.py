@@ -573,7 +573,7 @@ class WholeBodyController:
         ctx = self._context(targets, support, base)
         j, v = self._stack(ctx)
         self.last_jacobian = j
-        if not math.isfinite(float(v @ v)):  # NaN/inf propagate to the sum
+        if not math.isfinite(float(v.dot(v))):  # NaN/inf propagate to the sum
             raise WbcInputError("targets must be finite: the task velocity (4.12) has NaN/inf entries")
         self.stats.ticks += 1
         w = self._stack_weights["double" if support == "double" else "left"]
@@ -637,10 +637,10 @@ class WholeBodyController:
         p = self.params
         nj, n = self.config.nj, self._n_var
         jw = j.T * w
-        hq = jw @ j
+        hq = jw.dot(j)  # (ndarray.dot: cheaper than @ at this size, the same products)
         if p.damping:
             hq += self._damping_eye  # μ I (one call; the zeros leave the rest unchanged)
-        cq = jw @ v
+        cq = jw.dot(v)
         np.negative(cq, out=cq)
         g = hg = None
         if self.constraints:

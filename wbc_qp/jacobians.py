@@ -101,7 +101,7 @@ class StanceKinematics:
         x[0:3] = cfg.com_jacobian
         x[3:9] = j_f
         x[9:15] = j_s
-        out = self._select @ self._x_joints
+        out = self._select.dot(self._x_joints)  # (ndarray.dot: cheaper than @ at this size)
         return StanceJacobians(base_side, out[0:3], out[3:9], out[9:12], out)
 
 

@@ -622,7 +622,7 @@ class QpSolver:
         r = float(_MAX(np.maximum(lo - x, x - up)))
         box = max(r, 0.0) if math.isfinite(r) else math.nan
         # dual_residual: |H x + c + z_box|_inf
-        g = problem.H @ x
+        g = problem.H.dot(x)
         g += c
         g += z_box
         dr = float(_MAX(np.abs(g, out=g)))

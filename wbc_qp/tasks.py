@@ -357,7 +357,7 @@ class TorsoStackTask(StackTask):
         """The velocity rows of :meth:`fill` alone."""
         if self._k_iso is not None:
             np.multiply(
-                pin.log3(ctx.config.base_rotation @ ctx.targets.torso_rotation.T),
+                pin.log3(ctx.config.base_rotation.dot(ctx.targets.torso_rotation.T)),
                 self._k_iso,
                 out=velocity,
             )
@@ -429,4 +429,4 @@ def _angular_command(
     """:meth:`OrientationTask.world_velocity` without feed-forward, R_ref K (-u λ) [rad/s]."""
     if neg_k is None:
         return task.world_velocity(rotation, target)
-    return target @ (neg_k * pin.log3(target.T @ rotation))
+    return target.dot(neg_k * pin.log3(target.T.dot(rotation)))  # (.dot: cheaper than @ here)

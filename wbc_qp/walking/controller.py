@@ -307,7 +307,7 @@ class WalkingController:
         velocity is ``J_c v``. The CoM is a view of the kinematics (valid until the next tick).
         """
         cfg = self._config.update(q)
-        return cfg.com, cfg.com_jacobian @ v
+        return cfg.com, cfg.com_jacobian.dot(v)  # (ndarray.dot: cheaper than @ at this size)
 
     def _sole_spacing(self) -> float:
         """|lateral distance| [m] of the soles in the frame of their mean heading."""
@@ -375,7 +375,7 @@ class WalkingController:
             np.multiply(com_acc, self._mass, out=self._force_xy)
         if support != "double":
             # One foot: τ = J_c^T f with J_c the stance-fixed CoM Jacobian (3.19) just evaluated.
-            tau = f @ self.wbc.last_jacobian[0:3]
+            tau = f.dot(self.wbc.last_jacobian[0:3])
             tau *= self._inv_kp
             return tau
         pl, pr = cfg.sole_position["left"], cfg.sole_position["right"]
