@@ -135,6 +135,10 @@ class StateMap:
         self.pin_joint_v = np.asarray(pin_v, dtype=np.intp)
         self.mj_joint_qpos = np.asarray(mj_q, dtype=np.intp)
         self.mj_joint_dof = np.asarray(mj_v, dtype=np.intp)
+        # read_parts: one gather each of qpos (base xyz, quaternion wxyz, joints) and qvel (base
+        # linear, angular, joints), the parts then views of the gathered copies
+        self._parts_q = np.concatenate([np.arange(fq, fq + 7), self.mj_joint_qpos]).astype(np.intp)
+        self._parts_v = np.concatenate([np.arange(fv, fv + 6), self.mj_joint_dof]).astype(np.intp)
 
         # Actuators: ctrl[i] drives the joint at Pinocchio joint-vector position _ctrl_from_joint[i].
         pos_of = {n: k for k, n in enumerate(names)}
@@ -233,20 +237,12 @@ class StateMap:
         The same numbers as :meth:`read` (``q[0:3]``, ``q[3:7]`` reordered, ``q[7:]``,
         ``qvel`` of the free joint, ``v[3:6]``, ``v[6:]``), with the same quaternion check.
         """
-        qpos, qvel = data.qpos, data.qvel
-        quat = qpos[self._mj_quat]
+        pq = data.qpos.take(self._parts_q)  # (copies: one gather each)
+        pv = data.qvel.take(self._parts_v)
+        quat = pq[3:7]
         w, x, y, z = quat.tolist()
         self._check_quat(w, x, y, z, "qpos")
-        q0 = self._mj_quat.start - 3
-        v0 = self._mj_lin.start
-        return (
-            qpos[q0 : q0 + 3].copy(),
-            quat.copy(),
-            qpos[self.mj_joint_qpos],
-            qvel[v0 : v0 + 3].copy(),
-            qvel[v0 + 3 : v0 + 6].copy(),
-            qvel[self.mj_joint_dof],
-        )
+        return pq[0:3], quat, pq[7:], pv[0:3], pv[3:6], pv[6:]
 
     def write(self, data: mujoco.MjData, q: np.ndarray, v: np.ndarray) -> None:
         """Set ``data.qpos`` and ``data.qvel`` from Pinocchio ``(q, v)``."""

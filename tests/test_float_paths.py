@@ -112,3 +112,32 @@ def test_ground_wrenches_are_minus_the_raw_readings(noise: tuple[float, float]) 
     np.testing.assert_array_equal(exact, -direct.reshape(2, 6))
     assert exact[0, 2] > 100.0 and exact[1, 2] > 100.0  # both feet carry the robot's weight
     np.testing.assert_array_equal(a.ground_wrenches(data), -b.raw(data).reshape(2, 6))
+
+
+def test_state_read_parts_are_read_split_and_copies() -> None:
+    """read_parts: the parts of read() (q[0:3], q[3:7] as w, x, y, z, q[7:], the free joint's
+    world linear velocity, v[3:6], v[6:]) at random states, and copies (MuJoCo's data changed
+    afterwards leaves them as read)."""
+    model = robot.load_mujoco()
+    data = mujoco.MjData(model)
+    sm = StateMap(model, load_pinocchio())
+    rng = np.random.default_rng(6)
+    for _ in range(5):
+        data.qpos[:] = model.qpos0 + rng.normal(0.0, 0.2, model.nq)
+        data.qpos[3:7] /= np.linalg.norm(data.qpos[3:7])
+        data.qvel[:] = rng.normal(0.0, 1.0, model.nv)
+        q, v = sm.read(data)
+        base, quat, jq, lin, gyro, jv = sm.read_parts(data)
+        np.testing.assert_array_equal(base, q[0:3])
+        np.testing.assert_array_equal(quat, [q[6], q[3], q[4], q[5]])
+        np.testing.assert_array_equal(jq, q[7:])
+        np.testing.assert_array_equal(lin, data.qvel[0:3])
+        np.testing.assert_array_equal(gyro, v[3:6])
+        np.testing.assert_array_equal(jv, v[6:])
+        rot = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+        np.testing.assert_allclose(rot.T @ lin, v[0:3], atol=1e-12, rtol=0)
+        kept = [a.copy() for a in (base, quat, jq, lin, gyro, jv)]
+        data.qpos[:] += 1.0
+        data.qvel[:] += 1.0
+        for a, b in zip(kept, (base, quat, jq, lin, gyro, jv), strict=True):
+            np.testing.assert_array_equal(a, b)

@@ -626,7 +626,7 @@ class QpSolver:
         g += c
         g += z_box
         dr = float(_MAX(np.abs(g, out=g)))
-        x = np.array(x, dtype=float, copy=True)
+        x = x.copy() if x.dtype == np.float64 else np.array(x, dtype=float)
         p_tol, d_tol = self.primal_tol, self.dual_tol
         dual_scale = 1.0 if dr <= d_tol else 1.0 + max(map(abs, c.tolist()))
         box_scale = 1.0 if box <= p_tol or box != box else 1.0 + max(map(abs, x.tolist()))
