@@ -85,8 +85,7 @@ class Episode:
             return
         ctrl = self.controller
         try:
-            meas = self.plant.measure()
-            command = ctrl.update(meas)
+            command = ctrl.update(self.plant.measure())
         except ControllerError as exc:
             self._end(Fall(self.plant.time, FallCause.CONTROLLER_ERROR, str(exc)))
             return
