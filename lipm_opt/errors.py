@@ -248,7 +248,9 @@ def check_times(t: object, start: float, name: str = "t") -> np.ndarray:
 
 def scalar_time(t: object, start: float, name: str = "t") -> float | None:
     """``t`` as a float if it is a scalar time (checked finite and >= start), else None."""
-    if isinstance(t, float | int) and not isinstance(t, bool):
+    if type(t) is float:  # (the per-tick case first)
+        v = t
+    elif isinstance(t, float | int) and not isinstance(t, bool):
         v = float(t)
     elif isinstance(t, np.floating | np.integer) or (isinstance(t, np.ndarray) and t.ndim == 0):
         v = float(t)
