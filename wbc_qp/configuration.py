@@ -142,8 +142,8 @@ class Configuration:
         if arr.shape != (nq,):
             raise WbcInputError(f"q must have shape ({nq},), got {arr.shape}")
         quat = arr[3:7]
-        norm2 = float(quat @ quat)
-        if not math.isfinite(float(arr @ arr)):  # NaN/inf (or |q| > 1e154) propagate to the sum
+        norm2 = float(quat.dot(quat))
+        if not math.isfinite(float(arr.dot(arr))):  # NaN/inf (or |q| > 1e154) propagate to the sum
             raise WbcInputError(f"q must be finite (no NaN/inf) with shape ({nq},), got {arr}")
         if abs(math.sqrt(norm2) - 1.0) > QUATERNION_TOL:
             raise WbcInputError(
@@ -158,14 +158,16 @@ class Configuration:
         A call with the configuration of the last call (bit for bit) keeps the cached kinematics:
         a loop that evaluates the state once and then calls the controller pays for it once.
         """
+        key = None
         if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self.q.shape:
             key = q.tobytes()
             if key == self._q_key:  # these very values were checked and evaluated last time
                 return self
         arr = self.check_q(q)
-        key = arr.tobytes()
-        if key == self._q_key:
-            return self
+        if key is None or arr is not q:
+            key = arr.tobytes()
+            if key == self._q_key:
+                return self
         self.q = arr.copy()
         m, d = self.model, self.data
         pin.computeJointJacobians(m, d, self.q)

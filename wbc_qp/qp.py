@@ -38,6 +38,7 @@ from .exceptions import QpSolveError, WbcInputError, check_positive
 
 _OSQP_NEW_NAMES = int(osqp.__version__.split(".")[0]) >= 1
 _OSQP_INF = 1e30
+_REJECTED = object()  # _OsqpWorkspace.solve_box: OSQP refused the data
 
 
 @dataclass(frozen=True)
@@ -262,6 +263,30 @@ class _OsqpWorkspace:
             lo[n + m_g : n + m_g + m_a] = p.b
             up[n + m_g : n + m_g + m_a] = p.b
 
+    def solve_box(self, h: np.ndarray, c: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Any:
+        """:meth:`solve` of a problem with the box alone (no G, no A), the per-tick case, once
+        the solver is set up under OSQP 1.x: the same data written and the same calls to the
+        extension, without the general path's branches. Returns the extension (its ``info`` and
+        ``solution``), or None when :meth:`solve` must run (first call, older OSQP)."""
+        ext = self._ext
+        if ext is None or self.m_g or self.m_a:
+            return None
+        h.take(self._p_flat, out=self._px_head)  # (as np.take, without its Python wrappers)
+        self._q_head[:] = c
+        np.maximum(lower, -_OSQP_INF, out=self._l_head)
+        np.minimum(upper, _OSQP_INF, out=self._u_head)
+        # (a nonzero exit flag: OSQP rejected the data and kept the previous problem)
+        if ext.update_data_vec(q=self._q, l=self._l, u=self._u) or ext.update_data_mat(
+            P_x=self._px, P_i=None, A_x=None, A_i=None
+        ):
+            return _REJECTED
+        ext.solve()
+        return ext
+
+    def _rejected(self, status: str) -> tuple[np.ndarray, np.ndarray, str, int, int]:
+        """The result of data OSQP refused (status_val 0: not solved, the caller fails)."""
+        return np.full(self.n, np.nan), np.full(self.m, np.nan), status, 0, 0
+
     def solve(self, p: QpProblem) -> tuple[np.ndarray, np.ndarray, str, int, int]:
         """Returns (x, y, status, status_val, iterations) without the anchor."""
         self._fill(p)
@@ -269,24 +294,31 @@ class _OsqpWorkspace:
         if self.solver is None:
             pm = sp.csc_matrix((self._px.copy(), *self._p_pattern), shape=(n_o, n_o))
             am = sp.csc_matrix((self._ax.copy(), *self._a_pattern), shape=(m_o, n_o))
-            self.solver = osqp.OSQP()
-            self.solver.setup(
-                P=pm,
-                q=self._q.copy(),
-                A=am,
-                l=self._l.copy(),
-                u=self._u.copy(),
-                **self.settings.as_osqp_kwargs(),
-            )
+            solver = osqp.OSQP()
+            try:
+                solver.setup(
+                    P=pm,
+                    q=self._q.copy(),
+                    A=am,
+                    l=self._l.copy(),
+                    u=self._u.copy(),
+                    **self.settings.as_osqp_kwargs(),
+                )
+            except (ValueError, osqp.OSQPException) as exc:  # data rejected (e.g. lower > upper)
+                return self._rejected(f"OSQP setup rejected the problem data ({exc!r})")
+            self.solver = solver
             self._ext = getattr(self.solver, "_solver", None) if _OSQP_NEW_NAMES else None
         elif self._ext is not None:
             # OSQP 1.x: the extension's own update/solve, as ``OSQP.update``/``OSQP.solve`` call
             # them (same order, vectors already clipped to +-OSQP_INFTY by ``_fill``) without the
             # wrapper's per-call bookkeeping (derivative cache, info namespace): ~35 µs a tick.
-            self._ext.update_data_vec(q=self._q, l=self._l, u=self._u)
-            # A = [I; anchor] alone is constant: only P changes then
+            # A = [I; anchor] alone is constant: only P changes then. A nonzero exit flag: OSQP
+            # rejected the data and kept the previous problem.
             a_x = self._ax if (self.m_g or self.m_a) else None
-            self._ext.update_data_mat(P_x=self._px, P_i=None, A_x=a_x, A_i=None)
+            if self._ext.update_data_vec(q=self._q, l=self._l, u=self._u) or (
+                self._ext.update_data_mat(P_x=self._px, P_i=None, A_x=a_x, A_i=None)
+            ):
+                return self._rejected("OSQP rejected the problem data (update exit flag)")
         else:
             self.solver.update(Px=self._px, Ax=self._ax, q=self._q, l=self._l, u=self._u)
         ext = self._ext
@@ -338,6 +370,10 @@ class QpSolver:
         self._last_dual: np.ndarray | None = None
         self._daqp_buffers: dict[tuple[int, int, int], tuple] = {}
         self._daqp: Any = None  # the daqp module, imported on first use
+        self._name = self.solver if self.native else f"{self.solver}/qpsolvers"
+        #: box-only problems take the inlined path (_check_box): native OSQP once its workspace
+        #: exists, native DAQP always
+        self._box_path = solver if self.native else ""
         if self.native:
             self._backend = self._solve_osqp_native if solver == "osqp" else self._solve_daqp_native
         else:
@@ -348,7 +384,7 @@ class QpSolver:
     @property
     def name(self) -> str:
         """Solver label: ``"osqp"``, ``"daqp"`` (native) or ``"<name>/qpsolvers"``."""
-        return self.solver if self.native else f"{self.solver}/qpsolvers"
+        return self._name
 
     def reset(self) -> None:
         """Forget warm-start data and workspaces."""
@@ -470,6 +506,27 @@ class QpSolver:
         solution).
         """
         self.n_solves += 1
+        lo, up = problem.lower, problem.upper
+        if (
+            self._box_path
+            and problem.G is None
+            and problem.A is None
+            and lo is not None
+            and up is not None
+        ):
+            n = problem.c.shape[0]
+            if self._box_path == "daqp":
+                return self._solve_daqp_box(problem, n)
+            ws = self._workspaces.get((n, 0, 0))
+            ext = None if ws is None else ws.solve_box(problem.H, problem.c, lo, up)
+            if ext is _REJECTED:
+                self._fail(problem, "OSQP rejected the problem data (update exit flag)", {})
+            if ext is not None:
+                info, sol = ext.info, ext.solution
+                status, iters = str(info.status), int(info.iter)
+                if info.status_val not in (1, 2):  # as _solve_osqp_native: (inaccurate) go on
+                    self._fail(problem, status, {"iterations": iters})
+                return self._check_box(problem, sol.x[:n], sol.y[:n], status, iters)
         n = problem.c.shape[0]
         m_g = 0 if problem.G is None else problem.G.shape[0]
         m_a = 0 if problem.A is None else problem.A.shape[0]
@@ -523,6 +580,74 @@ class QpSolver:
                 pr = 0.0
         self._last_x = x
         return QpResult(x, self.name, status, iters, pr, dr, z, y, z_box)
+
+    def _solve_daqp_box(self, problem: QpProblem, n: int) -> QpResult:
+        """:meth:`_solve_daqp_native` of a box-only problem (the same call and warm start), then
+        :meth:`_check_box`."""
+        daqp = self._daqp
+        if daqp is None:
+            import daqp
+
+            self._daqp = daqp
+        buf = self._daqp_buffers.get((n, 0, 0))
+        if buf is None:
+            buf = self._daqp_buffers[(n, 0, 0)] = (
+                np.empty((0, n)),
+                np.empty(n),
+                np.empty(n),
+                np.zeros(n, dtype=np.intc),
+            )
+        dual = self._last_dual
+        if dual is not None and dual.shape != (n,):
+            dual = None
+        x, _, exitflag, info = daqp.solve(
+            problem.H, problem.c, buf[0], problem.upper, problem.lower, buf[3], dual_start=dual
+        )
+        found = exitflag > 0
+        lam = info["lam"]
+        # warm start only from an active set: a dual start of zeros costs ~1 µs and saves nothing
+        self._last_dual = lam if found and lam.any() else None
+        status = "solved" if exitflag == 1 else f"exitflag {exitflag}"
+        if not found or x is None:
+            self._fail(problem, status, {"iterations": info["iterations"]})
+        return self._check_box(problem, x, lam[:n], status, info["iterations"])
+
+    def _check_box(
+        self, problem: QpProblem, x: np.ndarray, z_box: np.ndarray, status: str, iters: int
+    ) -> QpResult:
+        """The checks of :meth:`solve` on a native solution of a box-only problem (no G, no A,
+        no slack): the same tests in the same order, inlined (the per-tick case)."""
+        lo, up, c = problem.lower, problem.upper, problem.c
+        # _box_violation (NaN for a non-finite x)
+        r = float(_MAX(np.maximum(lo - x, x - up)))
+        box = max(r, 0.0) if math.isfinite(r) else math.nan
+        # dual_residual: |H x + c + z_box|_inf
+        g = problem.H.dot(x)
+        g += c
+        g += z_box
+        dr = float(_MAX(np.abs(g, out=g)))
+        x = x.copy() if x.dtype == np.float64 else np.array(x, dtype=float)
+        p_tol, d_tol = self.primal_tol, self.dual_tol
+        dual_scale = 1.0 if dr <= d_tol else 1.0 + max(map(abs, c.tolist()))
+        box_scale = 1.0 if box <= p_tol or box != box else 1.0 + max(map(abs, x.tolist()))
+        if not (box <= p_tol * box_scale and dr <= d_tol * dual_scale):  # also catches NaN
+            self._fail(
+                problem,
+                f"{status}, residual check failed",
+                {
+                    "iterations": iters,
+                    "primal_residual": box,
+                    "dual_residual": dr,
+                    "dual_scale": 1.0 + max(map(abs, c.tolist())),
+                },
+            )
+        pr = box
+        if box > 0.0:  # project onto the box
+            np.maximum(x, lo, out=x)
+            np.minimum(x, up, out=x)
+            pr = 0.0
+        self._last_x = x
+        return QpResult(x, self._name, status, iters, pr, dr, None, None, z_box)
 
     def _fail(self, problem: QpProblem, status: str, details: dict[str, Any]) -> None:
         self.n_failures += 1

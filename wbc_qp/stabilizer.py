@@ -192,6 +192,40 @@ class Stabilizer:
             oy = vy + sg * (ky * (ry - cy) - kzy * (py - zy))
             if math.isfinite(ox) and math.isfinite(oy):
                 return np.array((ox, oy))
+        return self._command_checked(com_ref, com_velocity_ref, zmp_ref, com, zmp)
+
+    def command_xy(
+        self,
+        com_ref: tuple[float, float],
+        com_velocity_ref: tuple[float, float],
+        zmp_ref: tuple[float, float],
+        com: tuple[float, float],
+        zmp: tuple[float, float],
+    ) -> tuple[float, float]:
+        """:meth:`command` on plain floats (x, y) [m], [m/s]: the per-tick form, the same
+        arithmetic; a non-finite input or command raises as :meth:`command` does."""
+        (rx, ry), (vx, vy), (px, py), (cx, cy), (zx, zy) = (
+            com_ref, com_velocity_ref, zmp_ref, com, zmp
+        )  # fmt: skip
+        (kx, ky), (kzx, kzy), sg = self._kc_f, self._kz_f, self._sign
+        ox = vx + sg * (kx * (rx - cx) - kzx * (px - zx))
+        oy = vy + sg * (ky * (ry - cy) - kzy * (py - zy))
+        if math.isfinite(ox) and math.isfinite(oy):
+            return ox, oy
+        out = self._command_checked(
+            *(np.array(a, dtype=float) for a in (com_ref, com_velocity_ref, zmp_ref, com, zmp))
+        )
+        return float(out[0]), float(out[1])  # (not reached: the checks raise)
+
+    def _command_checked(
+        self,
+        com_ref: np.ndarray,
+        com_velocity_ref: np.ndarray,
+        zmp_ref: np.ndarray,
+        com: np.ndarray,
+        zmp: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`command` with its input checks (the slow path, and the error messages)."""
         com_ref = _xy("com_ref", com_ref)
         com_velocity_ref = _xy("com_velocity_ref", com_velocity_ref)
         zmp_ref = _xy("zmp_ref", zmp_ref)
@@ -279,6 +313,18 @@ class ZmpLowPass:
                 xs = _vector("x", x, self.channels).tolist()  # raises
         else:
             xs = _vector("x", x, self.channels).tolist()
+        return np.array(self._step(xs))
+
+    def update_xy(self, x: float, y: float) -> tuple[float, float]:
+        """:meth:`update` of a two-channel filter on plain floats: the filtered (x, y)."""
+        if self.channels != 2 or not (math.isfinite(x) and math.isfinite(y)):
+            out = self.update(np.array((x, y), dtype=float))  # raises (bad input or channels)
+            return float(out[0]), float(out[1])
+        y0, y1 = self._step([x, y])
+        return y0, y1
+
+    def _step(self, xs: list[float]) -> tuple[float, ...]:
+        """One sample of the recursion on checked plain floats (channels,)."""
         if self._z is None:
             self.reset(np.array(xs))
         z = self._z
@@ -292,7 +338,7 @@ class ZmpLowPass:
             z0[1] = b1 * v - a1 * y1 + z1[1]
             z1[0] = b2 * u - a2 * y0
             z1[1] = b2 * v - a2 * y1
-            return np.array((y0, y1))
+            return y0, y1
         out = []
         for c, y in enumerate(xs):
             for (b0, b1, b2, _, a1, a2), (z0, z1) in zip(self._sections, z, strict=True):
@@ -301,7 +347,7 @@ class ZmpLowPass:
                 z0[c] = b1 * u - a1 * y + z1[c]
                 z1[c] = b2 * u - a2 * y
             out.append(y)
-        return np.array(out)
+        return tuple(out)
 
 
 class StanceAnkleCompensator:
@@ -322,7 +368,7 @@ class StanceAnkleCompensator:
         m = config.model
         # Per side: parent joint of the ankle pitch, its placement rotation, and the velocity /
         # configuration indices of the two ankle joints, cached for the per-tick call.
-        self._joints: dict[str, tuple[int, Any, int, int, int, int]] = {}
+        self._joints: dict[str, tuple[np.ndarray, Any, int, int, int, int]] = {}
         data = m.createData()
         pin.framesForwardKinematics(m, data, pin.neutral(m))
         for side, fid in config.sole_frame.items():
@@ -338,7 +384,9 @@ class StanceAnkleCompensator:
                     f"{side} sole normal must be the ankle roll joint's z axis for (4.14)"
                 )
             self._joints[side] = (
-                int(m.parents[j5]),
+                # the parent joint's world rotation: a view of the configuration's Pinocchio
+                # data, which follows every evaluation (as Configuration's sole placements)
+                config.data.oMi[int(m.parents[j5])].rotation,
                 tuple(tuple(r) for r in np.array(m.jointPlacements[j5].rotation).tolist()),
                 int(m.idx_vs[j5]) - 6,
                 int(m.idx_vs[j6]) - 6,
@@ -361,14 +409,21 @@ class StanceAnkleCompensator:
         ``normal``: the unit world direction the sole normal is brought to (the ground's normal
         under a foot on a slope; beyond the thesis); default the vertical of (4.14).
         """
-        cfg = self.config
+        i5, d5, i6, d6 = self.increments(side, normal)
+        q_ref[i5] += d5
+        q_ref[i6] += d6
+
+    def increments(
+        self, side: str, normal: tuple[float, float, float] | None = None
+    ) -> tuple[int, float, float, float]:
+        """The two entries of :meth:`compensation` of ``side``: (index of the ankle pitch, its
+        increment [rad], index of the ankle roll, its increment [rad]) (see :meth:`add_to`)."""
         try:
-            parent_joint, placement, i5, i6, iq5, iq6 = self._joints[side]
+            rot, placement, i5, i6, iq5, iq6 = self._joints[side]
         except KeyError:
             raise WbcInputError(f"side must be 'left' or 'right', got {side!r}") from None
         # the target direction seen from the parent frame, n^T R_parent R_placement (for the
         # vertical: the last row of R_parent R_placement)
-        rot = cfg.data.oMi[parent_joint].rotation
         if normal is None:
             r2x, r2y, r2z = rot[2].tolist()
         else:
@@ -383,7 +438,6 @@ class StanceAnkleCompensator:
         wz = r2x * p02 + r2y * p12 + r2z * p22
         a = math.atan2(wx, wz)
         b = -math.asin(min(max(wy, -1.0), 1.0))
-        q = cfg.q
+        q = self.config.q
         g = self.gain
-        q_ref[i5] += g * (a - float(q[iq5]))
-        q_ref[i6] += g * (b - float(q[iq6]))
+        return i5, g * (a - q.item(iq5)), i6, g * (b - q.item(iq6))

@@ -258,8 +258,11 @@ class ComStackTask(StackTask):
     def fill_velocity(self, ctx: TickContext, velocity: np.ndarray) -> None:
         """The velocity rows of :meth:`fill` alone."""
         t = ctx.targets
-        e = t.com_position - ctx.config.com
-        velocity[:] = self._k * e if self._k is not None else self.task.gain @ e
+        if self._k is not None:  # (in place: no temporaries)
+            np.subtract(t.com_position, ctx.config.com, out=velocity)
+            velocity *= self._k
+        else:
+            velocity[:] = self.task.gain @ (t.com_position - ctx.config.com)
         if t.com_xy_velocity is not None:
             velocity[0:2] = t.com_xy_velocity
         if t.com_velocity is not None:
@@ -354,7 +357,7 @@ class TorsoStackTask(StackTask):
         """The velocity rows of :meth:`fill` alone."""
         if self._k_iso is not None:
             np.multiply(
-                pin.log3(ctx.config.base_rotation @ ctx.targets.torso_rotation.T),
+                pin.log3(ctx.config.base_rotation.dot(ctx.targets.torso_rotation.T)),
                 self._k_iso,
                 out=velocity,
             )
@@ -426,4 +429,4 @@ def _angular_command(
     """:meth:`OrientationTask.world_velocity` without feed-forward, R_ref K (-u λ) [rad/s]."""
     if neg_k is None:
         return task.world_velocity(rotation, target)
-    return target @ (neg_k * pin.log3(target.T @ rotation))
+    return target.dot(neg_k * pin.log3(target.T.dot(rotation)))  # (.dot: cheaper than @ here)
