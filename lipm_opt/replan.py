@@ -816,6 +816,10 @@ class HeadingSwing:
         return self.local.duration
 
     @property
+    def cruise(self) -> float:
+        return self.local.cruise
+
+    @property
     def touchdown(self) -> float:
         """Absolute touchdown time [s]."""
         return self.local.touchdown

@@ -64,7 +64,8 @@ class SwingTrajectory:
     """
 
     __slots__ = (
-        "_breaks", "_cols", "_half", "_table", "duration", "landing", "landing_yaw", "start", "t0",
+        "_breaks", "_cols", "_half", "_table", "cruise", "duration", "landing", "landing_yaw",
+        "start", "t0",
     )  # fmt: skip
 
     def __init__(
@@ -76,8 +77,11 @@ class SwingTrajectory:
         table: np.ndarray,
         landing_yaw: float,
         breaks: tuple[float, ...] | None = None,
+        cruise: float = 0.0,
     ) -> None:
         self.t0 = t0
+        #: Cruise fraction of the horizontal motion [-] (0: the quintic of table 4.3).
+        self.cruise = cruise
         self.duration = duration
         self.start = start
         self.landing = landing
@@ -242,10 +246,7 @@ def _swing_maps(duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     quintic over the whole swing, ``half`` the same over half of it, and ``shift`` (6, 6) re-expands
     a polynomial around s = D/2 (Taylor shift) for the second half.
     """
-    deriv = np.zeros((6, 6))  # coefficients of the derivative: c'_k = (k + 1) c_{k+1}
-    for k in range(5):
-        deriv[k, k + 1] = k + 1.0
-    chain = [np.eye(6), deriv, deriv @ deriv]
+    chain = _derivative_chain()  # coefficients of the derivatives: c'_k = (k + 1) c_{k+1}
     full = np.stack([d @ quintic_matrix(duration) for d in chain])
     half = np.stack([d @ quintic_matrix(0.5 * duration) for d in chain])
     return full, half, _taylor_shift(0.5 * duration)
@@ -269,55 +270,59 @@ def _cruise_breaks(duration: float, cruise: float) -> tuple[float, float, float,
 def _cruise_table(dur: float, values: np.ndarray, cruise: float) -> np.ndarray:
     """(72, 4) table of the cruise variant (module docstring) from the 16 boundary values.
 
-    Ramp up, local s in [0, τ]: p0 + v0 s + a0 s²/2 + c3 s³ + c4 s⁴ with v(τ) = v_c, a(τ) = 0;
-    cruise: p1 + v_c s; ramp down: p2 + v_c s + e3 s³ + e4 s⁴ with e4 = v_c / (2 τ³),
-    e3 = -v_c / τ², which reaches rest at p2 + v_c τ / 2. Every coefficient is affine in v_c, and
-    v_c follows from the distance: land - p0 = d1(v_c) + v_c (D - 2 τ) + v_c τ / 2.
+    Ramp up, local s in [0, τ]: p0 + v0 s + a0 s²/2 + c3 s³ + c4 s⁴ with v(τ) = v_c, a(τ) = 0,
+    i.e. c4 = -(v_c - v0 - a0 τ / 2) / (2 τ³), c3 = -(a0 + 12 c4 τ²) / (6 τ); cruise: p1 + v_c s;
+    ramp down: p2 + v_c s + e3 s³ + e4 s⁴ with e4 = v_c / (2 τ³), e3 = -v_c / τ², which reaches
+    rest at p2 + v_c τ / 2. The ramp-up distance is affine in v_c, d1 = g0 + g1 v_c, and v_c
+    follows from the distance: land - p0 = d1 + v_c (D - 2 τ) + v_c τ / 2. Built directly for
+    each swing (the cruise fraction of :func:`cruise_for_speed` changes from step to step, so a
+    cached map per (duration, fraction) would be rebuilt each time).
     """
     (x0, y0, z0, vx, vy, vz, ax, ay, az, lx, ly, z1, apex, yaw0, yaw1, _) = values
     _, half, _ = _swing_maps(dur)
     b = _cruise_breaks(dur, cruise)
     tau = b[1]
     cruise_time = dur - 2.0 * tau
+    # Channels x, y, yaw at once.
+    p0, v0, a0 = np.array([x0, y0, yaw0]), np.array([vx, vy, 0.0]), np.array([ax, ay, 0.0])
+    p_end = np.array([lx, ly, yaw1])
+    k4 = -1.0 / (2.0 * tau**3)  # c4 = k4 (v_c - v0 - a0 τ / 2)
+    c4_0 = k4 * (-v0 - 0.5 * a0 * tau)  # c4 at v_c = 0
+    g0 = v0 * tau + 0.5 * a0 * tau**2 - (a0 + 12.0 * c4_0 * tau**2) * tau**2 / 6.0 + c4_0 * tau**4
+    g1 = k4 * tau**4 - 2.0 * k4 * tau**4  # d(d1)/d(v_c): c4 and c3 = -2 c4 τ (a0-free part)
+    vc = (p_end - p0 - g0) / (g1 + cruise_time + 0.5 * tau)
+    c4 = k4 * (vc - v0 - 0.5 * a0 * tau)
+    c3 = -(a0 + 12.0 * c4 * tau**2) / (6.0 * tau)
+    p1 = p0 + v0 * tau + 0.5 * a0 * tau**2 + c3 * tau**3 + c4 * tau**4
+    zero = np.zeros(3)
+    pieces = np.array(
+        [
+            [p0, v0, 0.5 * a0, c3, c4, zero],
+            [p1, vc, zero, zero, zero, zero],
+            [p1 + vc * (b[2] - tau), vc, zero, zero, zero, zero],
+            [p1 + vc * cruise_time, vc, zero, -vc / tau**2, vc / (2.0 * tau**3), zero],
+        ]
+    )  # (piece, power, channel)
+    chain = _derivative_chain()
     table = np.zeros((6, 3, 4, 4))  # power, derivative, channel (x, y, z, yaw), piece
-    deriv = np.zeros((6, 6))
-    for k in range(5):
-        deriv[k, k + 1] = k + 1.0
-    chain = (np.eye(6), deriv, deriv @ deriv)
-    for ch, (p0, v0, a0, p_end) in zip(
-        (0, 1, 3), ((x0, vx, ax, lx), (y0, vy, ay, ly), (yaw0, 0.0, 0.0, yaw1)), strict=True
-    ):
-        # d1 = g0 + g1 v_c: the ramp-up distance, with c4 = -(v_c - v0 - a0 τ / 2) / (2 τ³) and
-        # c3 = (-a0 - 12 c4 τ²) / (6 τ).
-        def ramp_up(vc: float, p0: float = p0, v0: float = v0, a0: float = a0) -> np.ndarray:
-            c4 = -(vc - v0 - a0 * tau + 0.5 * a0 * tau) / (2.0 * tau**3)
-            c3 = (-a0 - 12.0 * c4 * tau**2) / (6.0 * tau)
-            return np.array([p0, v0, 0.5 * a0, c3, c4, 0.0])
-
-        def dist(c: np.ndarray) -> float:
-            return float(sum(c[k] * tau**k for k in range(1, 5)))
-
-        g0 = dist(ramp_up(0.0))
-        g1 = dist(ramp_up(1.0)) - g0
-        vc = (p_end - p0 - g0) / (g1 + cruise_time + 0.5 * tau)
-        up = ramp_up(vc)
-        p1 = p0 + dist(up)
-        pieces = (
-            up,
-            np.array([p1, vc, 0.0, 0.0, 0.0, 0.0]),
-            np.array([p1 + vc * (b[2] - tau), vc, 0.0, 0.0, 0.0, 0.0]),
-            np.array([p1 + vc * cruise_time, vc, 0.0, -vc / tau**2, vc / (2.0 * tau**3), 0.0]),
-        )
-        for j, c in enumerate(pieces):
-            for d in range(3):
-                table[:, d, ch, j] = chain[d] @ c
+    table[:, :, [0, 1, 3], :] = np.einsum("dkj,pjc->kdcp", chain, pieces)
     bz = np.array([[z0, apex], [vz, 0.0], [az, 0.0], [apex, z1], [0.0, 0.0], [0.0, 0.0]])
     c_z = half @ bz  # (3 derivatives, 6 powers, 2 halves)
     for j, (h, offset) in enumerate(((0, 0.0), (0, b[1]), (1, 0.0), (1, b[3] - b[2]))):
-        shift = _taylor_shift(offset)
-        for d in range(3):
-            table[:, d, 2, j] = shift @ c_z[d, :, h]
+        table[:, :, 2, j] = (_taylor_shift(offset) @ c_z[:, :, h].T) if offset else c_z[:, :, h].T
     return table.reshape(72, 4)
+
+
+@functools.lru_cache(maxsize=1)
+def _derivative_chain() -> np.ndarray:
+    """(3, 6, 6) maps from a quintic's coefficients to those of its value, first and second
+    derivative."""
+    deriv = np.zeros((6, 6))
+    for k in range(5):
+        deriv[k, k + 1] = k + 1.0
+    out = np.stack([np.eye(6), deriv, deriv @ deriv])
+    out.setflags(write=False)
+    return out
 
 
 def _table_from_values(dur: float, values: np.ndarray) -> np.ndarray:
@@ -345,18 +350,15 @@ def _table_from_values(dur: float, values: np.ndarray) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=256)
-def _table_map(duration: float, cruise: float = 0.0) -> np.ndarray:
-    """(72 P, 16) linear map from the boundary values to the flattened table of P pieces, per
-    duration [s] and cruise fraction.
+def _table_map(duration: float) -> np.ndarray:
+    """(144, 16) linear map from the boundary values to the flattened quintic table, per
+    duration [s].
 
     Values: start (x, y, z), start velocity (3), start acceleration (3), landing (x, y), landing
     z, apex z, start yaw, landing yaw, unused. The table is linear in them, so the map is built
     column by column from unit values.
     """
-    if cruise > 0.0:
-        cols = [_cruise_table(duration, np.eye(16)[j], cruise).reshape(-1) for j in range(16)]
-    else:
-        cols = [_table_from_values(duration, np.eye(16)[j]).reshape(-1) for j in range(16)]
+    cols = [_table_from_values(duration, np.eye(16)[j]).reshape(-1) for j in range(16)]
     out = np.stack(cols, axis=1)
     out.setflags(write=False)
     return out
@@ -382,7 +384,8 @@ def _make_swing(
     )  # fmt: skip
     landing3 = np.array([land_xy[0], land_xy[1], z1])
     if cruise > 0.0:
-        table = (_table_map(dur, cruise) @ values).reshape(72, 4)
-        return SwingTrajectory(t0, dur, p0, landing3, table, yaw1, _cruise_breaks(dur, cruise))
+        table = _cruise_table(dur, values, cruise)
+        breaks = _cruise_breaks(dur, cruise)
+        return SwingTrajectory(t0, dur, p0, landing3, table, yaw1, breaks, cruise)
     table = (_table_map(dur) @ values).reshape(72, 2)
     return SwingTrajectory(t0, dur, p0, landing3, table, yaw1)

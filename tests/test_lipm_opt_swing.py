@@ -182,6 +182,10 @@ def test_planned_swing_keeps_the_speed_limit():
     assert abs(v_c - limit) < 1e-6
     c = cruise_for_speed(dist, dur, limit)
     assert 1.0 / 15.0 < c < MAX_AUTO_CRUISE
+    assert plan_step(
+        GaitParameters(**fast, swing_speed_limit=limit), (0.0, 0.07), (0.0, 0.0), (0.0, 0.075),
+        "left", (-0.2, -0.075, 0.0), 0.0,
+    ).swing_trajectory.cruise == c  # fmt: skip
     assert abs(2.0 * dist / (dur * (1.0 + c)) - limit) < 1e-12
     # Far below the swing's needs: the cruise fraction stops at MAX_AUTO_CRUISE.
     v_cap, _, _ = peak(GaitParameters(**fast, swing_speed_limit=0.3 * v_q))

@@ -218,3 +218,17 @@ def test_controller_refuses_a_walk_beyond_the_planner_range() -> None:
     with pytest.raises(ValueError, match="com_pos"):
         gait = WalkingParameters().gait(0.59, step_width=0.15)
         plan_step(gait, [1000.1, 0.0], [0.3, 0.0], [1000.0, 0.1], "left", [1000, -0.1, 0], 0.0)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, True, "fast"])
+def test_walking_robot_swing_speed_checked(bad: object) -> None:
+    from wbc_qp.exceptions import WbcInputError
+
+    model = load_pinocchio()
+    feet = {s: FootRectangle(-0.08, 0.13, -0.07, 0.07) for s in ("left", "right")}
+    kp = np.full(12, 3000.0)
+    with pytest.raises(WbcInputError, match=r"swing_speed must be None or a number in \(0, 100\]"):
+        WalkingRobot(
+            model, SOLES, feet, "base", kp, velocity_limit_vector(model), math.radians(20),
+            swing_speed=bad,  # type: ignore[arg-type]
+        )  # fmt: skip

@@ -551,6 +551,7 @@ class WalkingController:
             "com_vel": vcom[:2].tolist(),
             "step_length": [float(shift[0]), float(shift[1])],
             "planned_landing": [float(v) for v in self.swing.landing[:2]],
+            "swing_cruise": float(getattr(self.swing, "cruise", 0.0)),
             "feasible": bool(getattr(plan, "feasible", True)),
             "landing": None,
             "touchdown": None,
