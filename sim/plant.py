@@ -21,7 +21,7 @@ from sim.sensors import FootForceTorque, FootSensorParams
 from sim.state import StateMap
 from wbc_qp.walking import JointCommand, Measurement
 
-__all__ = ["MujocoPlant", "PlantError"]
+__all__ = ["MujocoPlant", "PlantError", "PlantViews"]
 
 SIDES = ("left", "right")
 
@@ -153,3 +153,17 @@ class MujocoPlant:
     def com(self) -> np.ndarray:
         """The whole-body CoM [m] (MuJoCo's subtree CoM of the world body)."""
         return self.data.subtree_com[0]
+
+
+class PlantViews:
+    """Read-only views of a simulation's plant (``self.plant``): its MuJoCo model and data."""
+
+    plant: MujocoPlant
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        return self.plant.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.plant.data

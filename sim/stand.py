@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from sim.monitor import Fall
+from sim.plant import PlantViews
 from sim.sensors import SIDES, FootReading, FootSensorParams
 
 if TYPE_CHECKING:
@@ -148,7 +149,7 @@ class _StandMetrics:
         self.contact_steps += self.last.in_contact
 
 
-class StandSimulation:
+class StandSimulation(PlantViews):
     """A robot standing in ``home``: the plant, a :class:`~wbc_qp.walking.HoldController` and
     the walk's fall monitor on one :class:`~sim.episode.Episode` (module docstring).
 
@@ -206,14 +207,6 @@ class StandSimulation:
         self._metrics = _StandMetrics(self)
         hooks = [self._metrics]
         self.episode: Episode = Episode(plant, self.controller, self.monitor, None, rate, hooks)
-
-    @property
-    def model(self) -> mujoco.MjModel:
-        return self.plant.model
-
-    @property
-    def data(self) -> mujoco.MjData:
-        return self.plant.data
 
     @property
     def steps(self) -> int:

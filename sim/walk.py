@@ -92,7 +92,7 @@ from sim.cli import number_arg
 from sim.episode import Episode, Hook
 from sim.imu import ImuNoise
 from sim.monitor import FallCause, FallMonitor
-from sim.plant import MujocoPlant
+from sim.plant import MujocoPlant, PlantViews
 from sim.recorder import WalkRecorder
 from sim.sensors import FootSensorParams
 from wbc_qp.limits import drive_speed_limits
@@ -400,7 +400,7 @@ def _turn_limit(desc: Any) -> float:
     return min(MAX_TURN_PER_STEP, 2.0 / 3.0 * bound)
 
 
-class WalkSimulation:
+class WalkSimulation(PlantViews):
     """A walk in MuJoCo: plant, walking controller, fall monitor and recorder on one episode loop.
 
     Call :meth:`step` (one physics step, the controller when a tick is due) until it returns
@@ -448,15 +448,7 @@ class WalkSimulation:
             self.plant, self.controller, self.monitor, self.recorder, p.control_rate, hooks
         )
 
-    # Read-only views of the pieces (the plant's model and data, the controller's state).
-    @property
-    def model(self) -> mujoco.MjModel:
-        return self.plant.model
-
-    @property
-    def data(self) -> mujoco.MjData:
-        return self.plant.data
-
+    # Read-only views of the pieces (the controller's state; model and data: PlantViews).
     @property
     def state_map(self) -> Any:
         return self.plant.state_map

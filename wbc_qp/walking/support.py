@@ -54,6 +54,23 @@ def polygon_margins(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
     return out
 
 
+def _half_hull(pts: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """One chain of Andrew's monotone chain over sorted points (lower for ascending, upper for
+    descending), counter-clockwise; the turn test (a - o) x (b - o) <= 0 is inlined (this runs
+    every double-support tick)."""
+    chain: list[tuple[float, float]] = []
+    for pt in pts:
+        bx, by = pt
+        while len(chain) >= 2:
+            (ox, oy), (ax, ay) = chain[-2], chain[-1]
+            if (ax - ox) * (by - oy) - (ay - oy) * (bx - ox) <= 0.0:
+                chain.pop()
+            else:
+                break
+        chain.append(pt)
+    return chain
+
+
 def hull_margins(points: list[tuple[float, float]], queries: list[tuple[float, float]]) -> list[float]:
     """:func:`polygon_margins` in plain floats through the hull itself (the per-tick form for the
     double support's 8 corners, where the pairwise form costs 56 normals).
@@ -64,28 +81,7 @@ def hull_margins(points: list[tuple[float, float]], queries: list[tuple[float, f
     :func:`polygon_margins`.
     """
     pts = sorted(set(points))
-    # (the turn test (a - o) x (b - o) <= 0 inlined: this runs every double-support tick)
-    lower: list[tuple[float, float]] = []
-    for pt in pts:
-        bx, by = pt
-        while len(lower) >= 2:
-            (ox, oy), (ax, ay) = lower[-2], lower[-1]
-            if (ax - ox) * (by - oy) - (ay - oy) * (bx - ox) <= 0.0:
-                lower.pop()
-            else:
-                break
-        lower.append(pt)
-    upper: list[tuple[float, float]] = []
-    for pt in reversed(pts):
-        bx, by = pt
-        while len(upper) >= 2:
-            (ox, oy), (ax, ay) = upper[-2], upper[-1]
-            if (ax - ox) * (by - oy) - (ay - oy) * (bx - ox) <= 0.0:
-                upper.pop()
-            else:
-                break
-        upper.append(pt)
-    hull = lower[:-1] + upper[:-1]
+    hull = _half_hull(pts)[:-1] + _half_hull(pts[::-1])[:-1]
     if len(hull) < 3:
         return polygon_margins(np.array(points, dtype=float), np.array(queries, dtype=float)).tolist()
     edges = []
