@@ -679,7 +679,7 @@ class Replanner:
     # -------------------------------------------------------------------------------- solving
     def _solve(self, g: np.ndarray, tau: float, ctx: tuple) -> tuple[_AxisSolution, _AxisSolution, bool]:
         """Exact fixed-τ solve for the gain vector g (2n + 2,) of x_u*(t) = g · θ."""
-        tx, ty, zx, zy, p0x, p0y, sign, wx, wy = ctx
+        tx, ty, zx, zy, p0x, p0y, sign, wx, wy, pin_ = ctx
         n = self.n
         gait = self.gait
         b = g[2 + n :]
@@ -703,6 +703,10 @@ class Replanner:
                 swing_ok = False
                 nlo = nhi = hi[0] if shi > hi[0] else lo[0]
             lo[0], hi[0] = nlo, nhi
+        if pin_ is not None:  # a known landing: the first step is where the foot is
+            lo_x[0] = hi_x[0] = pin_[0]
+            lo_y[0] = hi_y[0] = pin_[1]
+            swing_ok = True
         sx = _solve_axis(b, c_x, lo_x, hi_x, self._nominal[0])
         sy = _solve_axis(b * s, c_y, lo_y, hi_y, self._nominal[1])
         return sx, sy, swing_ok
@@ -741,6 +745,7 @@ class Replanner:
         swing_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0),
         landing_yaw: float | None = None,
         free_time: bool = False,
+        landing: object | None = None,
     ) -> FeedbackPlan:
         """Replan the current step at absolute time ``t`` [s] of its single support.
 
@@ -766,6 +771,10 @@ class Replanner:
             Current swing-foot (yaw [rad], rate, acceleration); landing yaw (default: current).
         free_time:
             False: τ = ``remaining`` (case II path). True: τ free (module docstring).
+        landing:
+            (x, y) [m] of a first landing that is already known (the swing foot touched down
+            there): the first step is pinned to it, whatever the reach bounds, and the later
+            steps take up the boundedness condition (the k >= 2 recoveries); fixed τ only.
         """
         lim = self.limits
         t = check_range("t", t, -1e9, 1e9, unit="s")
@@ -784,7 +793,17 @@ class Replanner:
         y1 = yaw[0] if landing_yaw is None else check_finite("landing_yaw", landing_yaw)
         omega = self.omega
         tx, ty = x + vx / omega, y + vy / omega
-        ctx = (tx, ty, zx, zy, p0x, p0y, sign, wpos[0], wpos[1])
+        pin_ = None
+        if landing is not None:
+            if free_time:
+                raise InvalidParameterError("free_time", "False with a known landing", free_time)
+            lx, ly = _floats("landing", landing, 2, MAX_POSITION, "m")
+            gait = self.gait
+            pin_ = (
+                lx - p0x - gait.single_support_length,
+                sign * (ly - p0y) - gait.lateral_single_support_length,
+            )
+        ctx = (tx, ty, zx, zy, p0x, p0y, sign, wpos[0], wpos[1], pin_)
         t_min, t_max = lim.period_bounds
         if free_time and tau_nom <= lim.min_remaining_time:
             free_time = False  # too close to touchdown to retime: the landing time stays
@@ -840,7 +859,7 @@ class Replanner:
         self, taus: np.ndarray, gains: np.ndarray, tau_nom: float, ctx: tuple
     ) -> tuple[np.ndarray, np.ndarray]:
         """The free-time cost of :meth:`_cost` for a batch of τ (``exact`` False: recompute)."""
-        tx, ty, zx, zy, p0x, p0y, sign, wx, wy = ctx
+        tx, ty, zx, zy, p0x, p0y, sign, wx, wy, _ = ctx
         n, gait = self.n, self.gait
         b = gains[:, 2 + n :]
         gds = gains[:, 2 : 2 + n]
@@ -932,7 +951,7 @@ class Replanner:
         yaw: Sequence[float],
         y1: float,
     ) -> FeedbackPlan:
-        tx, ty, zx, zy, p0x, p0y, sign, _, _ = ctx
+        tx, ty, zx, zy, p0x, p0y, sign, _, _, _ = ctx
         n, gait, omega = self.n, self.gait, self.omega
         s = sign * self._alt
         shifts = np.column_stack([sx.x, s * sy.x])

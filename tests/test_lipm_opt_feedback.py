@@ -123,6 +123,39 @@ def test_fixed_time_replan_after_a_push_is_bounded_by_quadrature_and_ode():
     assert plan.steps[0, 0] > 0.25  # pushed forward: a longer first step than the nominal 0.25 m
 
 
+def test_a_known_landing_is_kept_and_the_later_steps_meet_the_boundedness_condition():
+    """A touchdown off the plan (the foot landed short, or early): the first foothold is pinned
+    where the foot is and the later steps take up x_u (quadrature) when they can; a landing the
+    later steps cannot make up (their gain on x_u is about e^{-ωT} of the first's) is reported
+    with its violation, and the plan's CoM is the bounded one of that violation."""
+    state = mid_state(0.55, dv=(0.1, 0.05))
+    rp = Replanner(GAIT, LIMITS)
+    free = rp.replan(**state)
+    w = GAIT.omega
+    target = np.asarray(state["com_pos"]) + np.asarray(state["com_vel"]) / w
+    for miss, feasible in (((-0.002, 0.001), True), ((-0.03, 0.02), False)):
+        landing = free.landing + np.array(miss)
+        plan = rp.replan(**state, landing=landing)
+        np.testing.assert_allclose(plan.footholds[0], landing, atol=1e-12)
+        np.testing.assert_allclose(plan.swing_trajectory.landing[:2], landing, atol=1e-12)
+        assert plan.feasible is feasible and min(plan.recovery_steps) >= 1
+        assert np.all(np.abs(plan.violation) > 1e-6) is not feasible
+        pos, vel, _ = plan.com(plan.t0)
+        np.testing.assert_allclose(pos[0], state["com_pos"], atol=1e-12)
+        for d in range(2):
+            assert quad_xu(plan, w, d) == pytest.approx(target[d] + plan.violation[d], abs=1e-10)
+        ode(plan, w, [*pos[0], *vel[0]], plan.end, atol=1e-6)
+        # the later steps within the reach and cross-over bounds
+        widths = -plan.steps[1:, 1] * (-1.0) ** np.arange(1, len(plan.steps))
+        assert np.all(widths >= LIMITS.min_width - 1e-12)
+        assert np.all(widths <= LIMITS.max_width + 1e-12)
+        assert np.all(np.abs(plan.steps[1:, 0]) <= LIMITS.step_forward + 1e-12)
+    with pytest.raises(InvalidParameterError, match="free_time"):
+        rp.replan(**state, landing=landing, free_time=True)
+    with pytest.raises(InvalidParameterError, match="landing"):
+        rp.replan(**state, landing=(math.nan, 0.0))
+
+
 def test_free_time_lands_earlier_after_a_forward_push_and_is_optimal_on_a_scan():
     state = mid_state(0.3, dv=(0.3, 0.0))
     rp = Replanner(GAIT, LIMITS)
@@ -375,7 +408,7 @@ def test_vectorised_free_time_costs_equal_the_scalar_solves(dv):
     rp = Replanner(GAIT, LIMITS)
     w = GAIT.omega
     ctx = (state["com_pos"][0] + state["com_vel"][0] / w, state["com_pos"][1] + state["com_vel"][1] / w,
-           *state["zmp"], *STANCE, -1.0, *state["swing_pos"][:2])  # fmt: skip
+           *state["zmp"], *STANCE, -1.0, *state["swing_pos"][:2], None)  # fmt: skip
     taus = np.linspace(0.05, 1.5, 24)
     gains = np.array([rp._gain(float(t)) for t in taus])
     costs, exact = rp._batch_costs(taus, gains, 0.34, ctx)

@@ -43,38 +43,53 @@ def ode_check(plan, omega: float, t_end: float) -> float:
 
 
 def pushed_walk(feedback: bool):
-    """6 steps of the bundled legs with the pseudo-inverse, 200 N for 0.1 s in +x at mid single
-    support of step 3 (with the QP's drive-speed limits the QP survives this push either way)."""
+    """6 steps of the bundled legs with the QP, 250 N for 0.1 s in +x at mid single support of
+    step 3; with feedback the replans and the touchdown replans (on the landed foot) are kept,
+    with MuJoCo's sole of the landed foot at each touchdown."""
     kw = {"feedback_rate": 50.0} if feedback else {}
-    params = walk_parameters("legs", steps=6, controller="pinv", **kw)
-    ps = PushSimulation(params, Push(force=200.0, direction="x"))
+    params = walk_parameters("legs", steps=6, **kw)
+    ps = PushSimulation(params, Push(force=250.0, direction="x"))
     ctrl = ps.walk.controller
     seen: list[dict] = []
+    landed: list[dict] = []
     if feedback:
         original = ctrl._replan
+        original_landed = ctrl._replan_landed
+        data, model = ps.walk.data, ps.walk.model
+        sites = {s: model.site(ctrl.robot.sole_frames[s]).id for s in ("left", "right")}
 
         def spy(t, com, vcom):
             before = ctrl.reference
+            touchdown = ctrl.touchdown_time
             n = ctrl.replans
             stance = ctrl.stance
             original(t, com, vcom)
             if ctrl.replans > n:
                 seen.append(
                     {"t": t, "com": com[:2].copy(), "vcom": vcom[:2].copy(), "before": before,
-                     "plan": ctrl.reference, "stance": stance}
+                     "plan": ctrl.reference, "stance": stance, "touchdown": touchdown}
                 )  # fmt: skip
 
+        def spy_landed(t, com, vcom, foot):
+            swing = "left" if ctrl.stance == "right" else "right"
+            original_landed(t, com, vcom, foot)
+            landed.append(
+                {"t": t, "com": com[:2].copy(), "plan": ctrl.reference,
+                 "sole": data.site_xpos[sites[swing]][:2].copy()}
+            )  # fmt: skip
+
         ctrl._replan = spy
-    return ps.run(), ctrl, seen
+        ctrl._replan_landed = spy_landed
+    return ps.run(), ctrl, seen, landed
 
 
 def test_a_push_replans_bounded_plans_that_the_lipm_ode_follows_and_the_walk_survives() -> None:
-    res_fb, ctrl, seen = pushed_walk(True)
-    res_off, _, _ = pushed_walk(False)
+    res_fb, ctrl, seen, landed = pushed_walk(True)
+    res_off, _, _, _ = pushed_walk(False)
     # MuJoCo's outcome: the same push falls without feedback stepping and is survived with it.
     assert not res_off.survived
     assert res_fb.applied and res_fb.survived and res_fb.report.steps_completed == 6
-    assert 3 <= len(seen) <= ctrl.replan_checks
+    assert 1 <= len(seen) <= ctrl.replan_checks
     w = ctrl.omega
     feet = ctrl.robot.feet
     band = ctrl.params.feedback_deadband
@@ -85,10 +100,12 @@ def test_a_push_replans_bounded_plans_that_the_lipm_ode_follows_and_the_walk_sur
         c_ref, v_ref, _ = before.com(t)
         xu_ref = c_ref[0] + v_ref[0] / w
         err = rec["com"] + rec["vcom"] / w - xu_ref
-        excess = np.sign(err) * np.maximum(np.abs(err) - band * np.array(half), 0.0)
+        # the dead zone: the ankle's reach on x_u over the remaining single support τ
+        reach = 1.0 - math.exp(-w * (rec["touchdown"] - t))
+        excess = np.sign(err) * np.maximum(np.abs(err) - band * reach * np.array(half), 0.0)
         assert np.any(excess != 0.0)
-        # The reference CoM position is continuous at the replan.
-        np.testing.assert_allclose(plan.com(t)[0][0], c_ref[0], atol=1e-9)
+        # The reference CoM starts at the measured position.
+        np.testing.assert_allclose(plan.com(t)[0][0], rec["com"], atol=1e-9)
         # Boundedness (2.16) by quadrature: x_u*(t0) = the target (plus the reported violation).
         for d in (0, 1):
             target = xu_ref[d] + excess[d] + plan.violation[d]
@@ -98,6 +115,24 @@ def test_a_push_replans_bounded_plans_that_the_lipm_ode_follows_and_the_walk_sur
         # The retargeted swing lands where the plan's first foothold is.
         np.testing.assert_allclose(plan.swing_trajectory.landing[:2], plan.footholds[0], atol=1e-12)
     assert any(plan["plan"].feasible for plan in seen)
+    # Each touchdown replans the double support on the foot where MuJoCo has it: the first
+    # foothold (the end of the double support's ZMP transfer) is the landed sole, the plan is
+    # bounded (quadrature) from the measured CoM and the LIPM ODE follows it. (This push lands
+    # one foot 0.27 s early.)
+    # (MuJoCo's site positions are those of the physics step's start: the sole, still settling
+    # at a few cm/s, is within 0.1 mm of the measurement's)
+    assert len(landed) == res_fb.report.steps_completed
+    for rec in landed:
+        plan = rec["plan"]
+        np.testing.assert_allclose(plan.footholds[0], rec["sole"], atol=1e-4)
+        t_ds_end = plan.t0 + plan.remaining + ctrl._replanner.t_ds
+        np.testing.assert_allclose(plan.zmp(t_ds_end)[0], plan.footholds[0], atol=1e-12)
+        np.testing.assert_allclose(plan.com(plan.t0)[0][0], rec["com"], atol=1e-9)
+        # the reference CoM's x_u is the ZMP's x_u*(t0) of (2.16): the plan is bounded
+        pos, vel, _ = plan.com(plan.t0)
+        for d in (0, 1):
+            assert quad_xu(plan, w, d) == pytest.approx(pos[0, d] + vel[0, d] / w, abs=1e-9)
+        assert ode_check(plan, w, t_ds_end) < 1e-7
 
 
 def test_feedback_deadband_is_checked() -> None:
@@ -146,12 +181,12 @@ def test_speed_profile_is_checked() -> None:
 def test_feedback_stepping_with_ground_adaptation_retargets_the_commanded_swing() -> None:
     """Ground adaptation runs the swing's x, y on a faster clock (landing xy at
     ``landing_xy_fraction``); a replan must retarget from that commanded state, not from the
-    slower real-time one. MuJoCo's outcome of a 200 N +x push in step 4 with feedback stepping
+    slower real-time one. MuJoCo's outcome of a 300 N +x push in step 4 with feedback stepping
     and ground adaptation: survived, with the commanded swing position continuous through every
     replan (its tick-to-tick change no larger than the largest one of the walk without replans,
     1.5 mm at 1 kHz; retargeting from the real-time state jumped 10.5 cm and the walk fell)."""
     params = walk_parameters("legs", steps=6, ground_adaptation=True, feedback_rate=50.0)
-    ps = PushSimulation(params, Push(force=200.0, direction="x", step=4, phase=0.5))
+    ps = PushSimulation(params, Push(force=300.0, direction="x", step=4, phase=0.5))
     ctrl = ps.walk.controller
     seen: list[tuple[int, int, np.ndarray | None]] = []
     update = ctrl.update

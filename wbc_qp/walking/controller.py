@@ -591,21 +591,30 @@ class WalkingController:
         t0s = self.swing.t0
         return t0s + min((t - t0s) / self.params.landing_xy_fraction, self.swing.duration)
 
-    def _capture_error(
+    def _feedback_state(
         self, t: float, com: np.ndarray, vcom: np.ndarray
-    ) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
-        """The reference CoM (x, y) [m] and velocity [m/s] at t, and the measured capture point's
-        error x_u,measured - x_u,ref [m] per axis outside the dead zone (:meth:`_replan`)."""
+    ) -> tuple[tuple[float, float], tuple[float, float], bool]:
+        """The CoM state (x, y) [m], (ẋ, ẏ) [m/s] a feedback replan starts from, and whether the
+        measured capture point has left the dead zone (:meth:`_replan`).
+
+        The measured CoM position with the velocity that puts the unstable component
+        x_u = x_c + ẋ_c/ω at the reference's, moved by the part of the error
+        e = x_u,measured - x_u,ref outside the dead zone: the stabilizer is left the error inside
+        the dead zone (a velocity error of at most ω times it) and no position error."""
         c_ref, cv_ref, _ = self.reference.com(t)
         (rx, ry), (rvx, rvy) = c_ref[0].tolist(), cv_ref[0].tolist()
         w = self.omega
         (mx, my, _), (mvx, mvy, _) = com.tolist(), vcom.tolist()
+        # the ankle's reach on the capture point over the remaining single support (_replan)
+        reach = 1.0 - math.exp(-w * max(self.touchdown_time - t, 0.0))
         dx, dy = self._deadband[self.stance]
-        ex = mx + mvx / w - (rx + rvx / w)
-        ey = my + mvy / w - (ry + rvy / w)
+        dx, dy = dx * reach, dy * reach
+        ux, uy = rx + rvx / w, ry + rvy / w
+        ex, ey = mx + mvx / w - ux, my + mvy / w - uy
         ex = math.copysign(max(abs(ex) - dx, 0.0), ex)
         ey = math.copysign(max(abs(ey) - dy, 0.0), ey)
-        return (rx, ry), (rvx, rvy), (ex, ey)
+        state = ((mx, my), (w * (ux + ex - mx), w * (uy + ey - my)))
+        return state[0], state[1], ex != 0.0 or ey != 0.0
 
     def _replan(self, t: float, com: np.ndarray, vcom: np.ndarray) -> None:
         """Feedback stepping: the rest of the current step replanned when the measured capture
@@ -614,24 +623,26 @@ class WalkingController:
         position, velocity and acceleration now).
 
         The stabilizer (4.10) tracks the reference CoM by moving the ZMP inside the stance foot
-        (the ankle strategy); replanning from the raw measured state would re-anchor that
-        reference every tick, leaving the stabilizer nothing to correct, and amplify the
-        measurement's ringing by the step gain (≈ e^{ωτ}, about 36 at τ = 0.9 s). So the replan
-        starts from the reference's own state with its unstable component x_u = x_c + ẋ_c/ω
-        moved by the part of the error e = x_u,measured - x_u,ref outside the dead zone
-        ±``feedback_deadband`` x the stance foot's half-extent per axis (the reference CoM
-        position stays continuous, its velocity jumps by ω times that part). Inside the dead
-        zone no replan is made (the plan, consistent with the boundedness condition, stays)."""
+        (the ankle strategy). A ZMP offset δ held over the remaining single support τ moves the
+        unstable component x_u*(t) of (2.16) by δ (1 - e^{-ωτ}), while the landing moves it by
+        about e^{-ωτ} times its shift: early in a step the ankle is the strong actuator (at
+        τ = 0.9 s a 1 cm capture-point error costs a 1 cm ZMP offset or a 0.4 m longer step).
+        So the dead zone per axis is ±``feedback_deadband`` x the stance foot's half-extent x
+        (1 - e^{-ωτ}): the errors the ankle can absorb before touchdown; inside it no replan is
+        made (the plan, consistent with the boundedness condition, stays), outside it the part
+        beyond the dead zone goes to the footholds. The replan starts from the measured CoM
+        position with x_u at the reference's moved by that part (:meth:`_feedback_state`; not
+        from the raw measured velocity, which would pass the measurement's ringing, amplified
+        by the step gain, to the landing). Beyond the thesis."""
         assert self._replanner is not None
         self._next_replan += self._replan_every
         remaining = self.touchdown_time - t
         if remaining <= self._replanner.limits.min_remaining_time:
             return  # too close to touchdown: the landing stays
         self.replan_checks += 1
-        (rx, ry), (rvx, rvy), (ex, ey) = self._capture_error(t, com, vcom)
-        if ex == 0.0 and ey == 0.0:
+        pos, vel, outside = self._feedback_state(t, com, vcom)
+        if not outside:
             return
-        w = self.omega
         sp, sv, sa = self.swing.evaluate(t)
         if self.params.ground_adaptation:
             # The commanded xy run on the swing's warped clock (_warped_swing_time): retarget from
@@ -641,8 +652,8 @@ class WalkingController:
             sp, sv, sa = sp.copy(), sv.copy(), sa.copy()
             sp[0, :2], sv[0, :2], sa[0, :2] = wp[0, :2], wv[0, :2], wa[0, :2]
         plan = self._replanner.replan(
-            t, (rx, ry), (rvx + w * ex, rvy + w * ey), self.reference.zmp(t)[0], self._stance_zmp,
-            self.stance, remaining, t - self.step_t0, sp[0], sv[0], sa[0],
+            t, pos, vel, self.reference.zmp(t)[0], self._stance_zmp, self.stance, remaining,
+            t - self.step_t0, sp[0], sv[0], sa[0],
             free_time=self.params.feedback_free_time, landing_height=self._land_z,
         )  # fmt: skip
         self.replans += 1
@@ -699,7 +710,7 @@ class WalkingController:
         tg.right_foot_rotation = _rz(h["right"])
         tg.torso_rotation = _rz(0.5 * (h["left"] + h["right"]))
 
-    def _begin_double(self, t: float) -> None:
+    def _begin_double(self, t: float, com: np.ndarray, vcom: np.ndarray) -> None:
         self._ds_base = self.stance
         self._descending = False
         if self._swing_tilt is not None:  # the tilt reached, whatever the touchdown time
@@ -722,7 +733,33 @@ class WalkingController:
         rec = self.step_records[-1]
         rec["landing"] = self._feet_hold[_other(self.stance)][:2].tolist()
         rec["touchdown"] = t - self.step_t0
+        if self._replanner is not None and self.phase == Phase.SINGLE and not self.turning:
+            self._replan_landed(t, com, vcom, self._feet_hold[_other(self.stance)])
         self.phase = Phase.STOP_DOUBLE if self.phase == Phase.STOP_SINGLE else Phase.DOUBLE
+
+    def _replan_landed(self, t: float, com: np.ndarray, vcom: np.ndarray, landed: np.ndarray) -> None:
+        """Feedback stepping at touchdown: the double support and the later steps replanned on
+        the landing where the foot is (not where it was planned: an early touchdown, or a swing
+        that did not reach its retargeted landing), from the reference state moved by the capture
+        point's error outside the dead zone (:meth:`_feedback_state`; at touchdown the dead zone
+        is empty, the ankle's reach is spent). Without it the reference ZMP
+        of the double support travels to the planned landing, and the stabilizer drives the CoM
+        after a foot that is not there. A landing the later steps cannot make up is a plan with
+        its violation reported (the step record's ``landed_replan`` False), whose reference CoM
+        is the bounded one: the stabilizer then drives the CoM toward it while the ZMP spans
+        both feet."""
+        assert self._replanner is not None
+        pos, vel, _ = self._feedback_state(t, com, vcom)
+        lx, ly, lz = landed.tolist()
+        plan = self._replanner.replan(
+            t, pos, vel, self.reference.zmp(t)[0], self._stance_zmp, self.stance,
+            max(self.touchdown_time - t, 1e-3), t - self.step_t0, (lx, ly, lz),
+            landing_height=lz, landing=(lx, ly),
+        )  # fmt: skip
+        self.reference = plan
+        self.step_end = self.step_t0 + plan.period
+        rec = self.step_records[-1]
+        rec["landed_replan"] = bool(plan.feasible)
 
     def _settle_landed(self, meas: Measurement) -> None:
         """Unknown ground: the landed foot's held pose settles onto the ground during the double
@@ -818,7 +855,7 @@ class WalkingController:
                 ):
                     self._descending = True  # no ground yet: keep lowering the foot
                 else:
-                    self._begin_double(t)
+                    self._begin_double(t, com, vcom)
         if self.phase.double_support_of_step and t >= self.step_end - 1e-9:
             if self.phase == Phase.DOUBLE:
                 self.steps_completed += 1

@@ -130,11 +130,13 @@ class WalkingParameters:
         ``feedback_rate`` [Hz]: 0 plans each step once at its start (4.3.1.1); > 0 replans the
         current step during its single support at this rate from the measured CoM
         (:class:`lipm_opt.feedback.Replanner`: the landing within the robot's stepping limits,
-        recovery over several steps when one cannot capture the state, the swing retargeted);
+        recovery over several steps when one cannot capture the state, the swing retargeted;
+        each touchdown replans the double support on the landed foot);
         ``feedback_free_time`` replans the remaining step time too; ``feedback_deadband`` in
         [0, 1]: a replan is made only when the measured capture point leaves the reference's by
-        more than this fraction of the stance foot's half-length (x) / half-width (y), the error
-        the stabilizer's ankle strategy absorbs (:meth:`WalkingController._replan`).
+        more than this fraction of the stance foot's half-length (x) / half-width (y) times
+        1 - e^{-ωτ} (τ the remaining single support): the error the stabilizer's ankle strategy
+        can still absorb before touchdown (:meth:`WalkingController._replan`).
     Speed commands (beyond the thesis, issue 11)
         ``speed_profile``: None, or (time [s], speed [m/s]) pairs (a
         :class:`lipm_opt.feedback.SpeedProfile` is accepted and stored as its pairs), linear in
@@ -191,7 +193,7 @@ class WalkingParameters:
     turn_per_step: float = 0.0
     feedback_rate: float = 0.0
     feedback_free_time: bool = False
-    feedback_deadband: float = 0.25
+    feedback_deadband: float = 0.8
     speed_profile: tuple[tuple[float, float], ...] | None = None
     speed_period_bounds: tuple[float, float] = (0.6, 1.5)
     base_state: str = "truth"
