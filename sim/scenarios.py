@@ -37,6 +37,11 @@ either way); ``speed_profile``: a commanded speed 0 -> 0.5 -> 0.1 -> 0 m/s, each
 chosen by case I for it.
 
 ``--quick`` shortens every scenario (see :func:`scenarios`) so that the table runs in minutes.
+
+``python -m sim bench`` also runs the study rows of :mod:`sim.studies` (many walks per row, one
+summary line each): ``push_map`` (the QP's smallest falling 0.1 s push per direction x phase,
+feedback stepping off / 50 Hz) and ``gait_grid`` (the measured policy with 50 Hz replanning over
+T x r x d_ss).
 """
 
 from __future__ import annotations
