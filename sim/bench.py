@@ -206,7 +206,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
     p = subparsers.add_parser(
         "bench",
-        help="the thesis' walking scenarios (pinv and QP) and the 200-step walks; markdown + JSON",
+        help="the thesis' walking scenarios (pinv and QP), the 200-step walks and the study rows "
+        "(push map, gait grid); markdown + JSON",
         description=__doc__.split("\n\n")[0] if __doc__ else None,
     )
     p.add_argument(
@@ -223,6 +224,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "--json", default="walk_bench.json", metavar="OUT",
         help="JSON output path (.json), checked before the walks",
     )  # fmt: skip
-    p.add_argument("--only", nargs="+", metavar="NAME", help="run only these scenarios")
+    p.add_argument("--only", nargs="+", metavar="NAME", help="run only these scenarios or study rows")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=main)
