@@ -64,8 +64,9 @@ GAIT_PERIODS = (0.5, 0.6, 0.8, 1.0, 1.2, 1.5)
 GAIT_RATIOS = (0.1, 0.2, 0.3)
 GAIT_SS_LENGTHS = (0.0, 0.03, 0.06)
 GAIT_STEPS = 60
-#: (T [s], r, d_ss [m]) of the quick gait grid: a short period that walks, a short one with a
-#: long double support (the legs fall there, WALKING_NOTES), and the thesis' period.
+#: (T [s], r, d_ss [m]) of the quick gait grid: a short period that the legs walk, a short one
+#: with a long double support that they fall at (``sim/sweep/specs/feedback_gait_grid.toml``),
+#: and the thesis' period.
 GAIT_CELLS_QUICK = ((0.5, 0.1, 0.0), (0.6, 0.3, 0.06), (1.0, 0.2, 0.03))
 GAIT_STEPS_QUICK = 10
 #: Failing cells named in the table line (all of them are in the JSON).
