@@ -39,6 +39,11 @@ with feedback before; the ``push_map`` study row of :mod:`sim.studies` is the fu
 chosen by case I for it.
 
 ``--quick`` shortens every scenario (see :func:`scenarios`) so that the table runs in minutes.
+
+``python -m sim bench`` also runs the study rows of :mod:`sim.studies` (many walks per row, one
+summary line each): ``push_map`` (the QP's smallest falling 0.1 s push per direction x phase,
+feedback stepping off / 50 Hz) and ``gait_grid`` (the measured policy with 50 Hz replanning over
+T x r x d_ss).
 """
 
 from __future__ import annotations
