@@ -212,18 +212,21 @@ def test_ground_adaptation_settles_the_feet_onto_an_unknown_ramp() -> None:
         assert measured == pytest.approx(ground, abs=0.5)
 
 
-def test_talos_crosses_an_unknown_step_up() -> None:
+@pytest.mark.parametrize("feedback_rate, steps", [(0.0, 6), (50.0, 20)])
+def test_talos_crosses_an_unknown_step_up(feedback_rate: float, steps: int) -> None:
     """Talos (the second robot) over an unknown 2 cm step-up at the foot advance of 0.3 m
     (Δx 0.25 m), whose footprints leave gaps at x = 0.3 k + 0.145 m where the edge lies: MuJoCo's
     soles end on the raised level (the terrain profile's height), and at the end of every double
     support the new stance sole rests flat (its MuJoCo normal vertical, as the ground's) with the
     normal the controller holds for it (its compensator's aim) within 0.75° of MuJoCo's (the normal
-    measured at the touchdown, held before, was 1-2.6° off on flat ground and Talos fell)."""
+    measured at the touchdown, held before, was 1-2.6° off on flat ground and Talos fell). With
+    feedback stepping, 20 steps (its touchdown replans from the measured CoM position fell in
+    step 14)."""
     from sim.walk import WalkSimulation, walk_parameters
 
     text = "step:0.02@1.045"
     profile = parse_terrain(text)
-    kw = {"steps": 6, "step_length": 0.25, "terrain": text}
+    kw = {"steps": steps, "step_length": 0.25, "terrain": text, "feedback_rate": feedback_rate}
     sim = WalkSimulation(walk_parameters("talos", ground_adaptation=True, **kw))
     c = sim.controller
     settled = []  # (x, z, angle of the MuJoCo sole normal from the vertical, from the held one)
@@ -244,7 +247,7 @@ def test_talos_crosses_an_unknown_step_up() -> None:
             )
         last = c.phase
     report = sim.report()
-    assert not report.fell and report.stopped and report.steps_completed == 6
+    assert not report.fell and report.stopped and report.steps_completed == steps
     raised = [s for s in settled if s[0] > 1.045 + 0.11]
     assert len(raised) >= 3
     for x, z, tilt, aim in settled:

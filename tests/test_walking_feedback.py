@@ -10,6 +10,7 @@ from __future__ import annotations
 import itertools
 import math
 
+import mujoco
 import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
@@ -43,12 +44,12 @@ def ode_check(plan, omega: float, t_end: float) -> float:
 
 
 def pushed_walk(feedback: bool):
-    """6 steps of the bundled legs with the QP, 250 N for 0.1 s in +x at mid single support of
-    step 3; with feedback the replans and the touchdown replans (on the landed foot) are kept,
+    """6 steps of the bundled legs with the QP, 250 N for 0.1 s in +x at 0.3 of the single support
+    of step 3; with feedback the replans and the touchdown replans (on the landed foot) are kept,
     with MuJoCo's sole of the landed foot at each touchdown."""
     kw = {"feedback_rate": 50.0} if feedback else {}
     params = walk_parameters("legs", steps=6, **kw)
-    ps = PushSimulation(params, Push(force=250.0, direction="x"))
+    ps = PushSimulation(params, Push(force=250.0, direction="x", phase=0.3))
     ctrl = ps.walk.controller
     seen: list[dict] = []
     landed: list[dict] = []
@@ -57,6 +58,7 @@ def pushed_walk(feedback: bool):
         original_landed = ctrl._replan_landed
         data, model = ps.walk.data, ps.walk.model
         sites = {s: model.site(ctrl.robot.sole_frames[s]).id for s in ("left", "right")}
+        scratch = mujoco.MjData(model)
 
         def spy(t, com, vcom):
             before = ctrl.reference
@@ -72,10 +74,13 @@ def pushed_walk(feedback: bool):
 
         def spy_landed(t, com, vcom, foot):
             swing = "left" if ctrl.stance == "right" else "right"
+            ref = ctrl.reference.com(t)[0][0].copy()
             original_landed(t, com, vcom, foot)
+            scratch.qpos[:] = data.qpos  # MuJoCo's kinematics at the measured state
+            mujoco.mj_kinematics(model, scratch)
             landed.append(
-                {"t": t, "com": com[:2].copy(), "plan": ctrl.reference,
-                 "sole": data.site_xpos[sites[swing]][:2].copy()}
+                {"t": t, "ref": ref, "plan": ctrl.reference,
+                 "sole": scratch.site_xpos[sites[swing]][:2].copy()}
             )  # fmt: skip
 
         ctrl._replan = spy
@@ -117,17 +122,14 @@ def test_a_push_replans_bounded_plans_that_the_lipm_ode_follows_and_the_walk_sur
     assert any(plan["plan"].feasible for plan in seen)
     # Each touchdown replans the double support on the foot where MuJoCo has it: the first
     # foothold (the end of the double support's ZMP transfer) is the landed sole, the plan is
-    # bounded (quadrature) from the measured CoM and the LIPM ODE follows it. (This push lands
-    # one foot 0.27 s early.)
-    # (MuJoCo's site positions are those of the physics step's start: the sole, still settling
-    # at a few cm/s, is within 0.1 mm of the measurement's)
+    # bounded (quadrature) from the reference CoM (continuous) and the LIPM ODE follows it.
     assert len(landed) == res_fb.report.steps_completed
     for rec in landed:
         plan = rec["plan"]
-        np.testing.assert_allclose(plan.footholds[0], rec["sole"], atol=1e-4)
+        np.testing.assert_allclose(plan.footholds[0], rec["sole"], atol=1e-9)
         t_ds_end = plan.t0 + plan.remaining + ctrl._replanner.t_ds
         np.testing.assert_allclose(plan.zmp(t_ds_end)[0], plan.footholds[0], atol=1e-12)
-        np.testing.assert_allclose(plan.com(plan.t0)[0][0], rec["com"], atol=1e-9)
+        np.testing.assert_allclose(plan.com(plan.t0)[0][0], rec["ref"], atol=1e-9)
         # the reference CoM's x_u is the ZMP's x_u*(t0) of (2.16): the plan is bounded
         pos, vel, _ = plan.com(plan.t0)
         for d in (0, 1):

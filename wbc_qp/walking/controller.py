@@ -592,15 +592,19 @@ class WalkingController:
         return t0s + min((t - t0s) / self.params.landing_xy_fraction, self.swing.duration)
 
     def _feedback_state(
-        self, t: float, com: np.ndarray, vcom: np.ndarray
+        self, t: float, com: np.ndarray, vcom: np.ndarray, measured_position: bool = True
     ) -> tuple[tuple[float, float], tuple[float, float], bool]:
         """The CoM state (x, y) [m], (ẋ, ẏ) [m/s] a feedback replan starts from, and whether the
         measured capture point has left the dead zone (:meth:`_replan`).
 
-        The measured CoM position with the velocity that puts the unstable component
-        x_u = x_c + ẋ_c/ω at the reference's, moved by the part of the error
-        e = x_u,measured - x_u,ref outside the dead zone: the stabilizer is left the error inside
-        the dead zone (a velocity error of at most ω times it) and no position error."""
+        The unstable component x_u = x_c + ẋ_c/ω is the reference's moved by the part of the
+        error e = x_u,measured - x_u,ref outside the dead zone; the stabilizer keeps the error
+        inside it. With ``measured_position`` (the mid-step replans) the position is the
+        measured CoM's (the stabilizer's position error is reset, its velocity error is at most
+        ω times the dead zone); else (the touchdown replans) the reference's, continuous, its
+        velocity jumping by ω times the excess. (From the measured position at touchdown too,
+        Talos fell over an unknown 2 cm step-up with feedback stepping, in step 14; from the
+        reference's position mid-step too, the legs lost the gait-grid cell T 0.5 s, r 0.1.)"""
         c_ref, cv_ref, _ = self.reference.com(t)
         (rx, ry), (rvx, rvy) = c_ref[0].tolist(), cv_ref[0].tolist()
         w = self.omega
@@ -613,8 +617,10 @@ class WalkingController:
         ex, ey = mx + mvx / w - ux, my + mvy / w - uy
         ex = math.copysign(max(abs(ex) - dx, 0.0), ex)
         ey = math.copysign(max(abs(ey) - dy, 0.0), ey)
-        state = ((mx, my), (w * (ux + ex - mx), w * (uy + ey - my)))
-        return state[0], state[1], ex != 0.0 or ey != 0.0
+        outside = ex != 0.0 or ey != 0.0
+        if measured_position:
+            return (mx, my), (w * (ux + ex - mx), w * (uy + ey - my)), outside
+        return (rx, ry), (rvx + w * ex, rvy + w * ey), outside
 
     def _replan(self, t: float, com: np.ndarray, vcom: np.ndarray) -> None:
         """Feedback stepping: the rest of the current step replanned when the measured capture
@@ -749,7 +755,7 @@ class WalkingController:
         is the bounded one: the stabilizer then drives the CoM toward it while the ZMP spans
         both feet."""
         assert self._replanner is not None
-        pos, vel, _ = self._feedback_state(t, com, vcom)
+        pos, vel, _ = self._feedback_state(t, com, vcom, measured_position=False)
         lx, ly, lz = landed.tolist()
         plan = self._replanner.replan(
             t, pos, vel, self.reference.zmp(t)[0], self._stance_zmp, self.stance,
