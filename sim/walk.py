@@ -515,6 +515,8 @@ class WalkSimulation(PlantViews):
         metrics["qp_failures"] = int(ctrl.wbc.stats.qp_failures)
         metrics["replans"] = int(ctrl.replans)
         metrics["replans_infeasible"] = int(ctrl.replans_infeasible)
+        metrics["touchdown_replans"] = int(ctrl.touchdown_replans)
+        metrics["touchdown_replans_infeasible"] = int(ctrl.touchdown_replans_infeasible)
         end = ep.end_time if ep.end_time is not None else plant.time
         com = plant.com()
         if ctrl.walk_start_x is not None:

@@ -123,7 +123,9 @@ def test_a_push_replans_bounded_plans_that_the_lipm_ode_follows_and_the_walk_sur
     # Each touchdown replans the double support on the foot where MuJoCo has it: the first
     # foothold (the end of the double support's ZMP transfer) is the landed sole, the plan is
     # bounded (quadrature) from the reference CoM (continuous) and the LIPM ODE follows it.
-    assert len(landed) == res_fb.report.steps_completed
+    assert len(landed) == res_fb.report.steps_completed == ctrl.touchdown_replans
+    infeasible = sum(not rec["plan"].feasible for rec in landed)
+    assert res_fb.report.metrics["touchdown_replans_infeasible"] == infeasible
     for rec in landed:
         plan = rec["plan"]
         np.testing.assert_allclose(plan.footholds[0], rec["sole"], atol=1e-9)

@@ -241,6 +241,9 @@ class WalkingController:
         #: Replans made / replans whose plan could not meet the boundedness condition in bounds.
         self.replans = 0
         self.replans_infeasible = 0
+        #: Touchdown replans (on the landed foot) / those the later steps could not make up.
+        self.touchdown_replans = 0
+        self.touchdown_replans_infeasible = 0
         #: Feedback checks of the capture point (replans are made only outside the dead zone).
         self.replan_checks = 0
         #: Dead zone (x, y) [m] of the capture-point error per stance foot (see _replan).
@@ -764,6 +767,9 @@ class WalkingController:
         )  # fmt: skip
         self.reference = plan
         self.step_end = self.step_t0 + plan.period
+        self.touchdown_replans += 1
+        if not plan.feasible:
+            self.touchdown_replans_infeasible += 1
         rec = self.step_records[-1]
         rec["landed_replan"] = bool(plan.feasible)
 
