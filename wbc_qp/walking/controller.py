@@ -751,12 +751,14 @@ class WalkingController:
         the landing where the foot is (not where it was planned: an early touchdown, or a swing
         that did not reach its retargeted landing), from the reference state moved by the capture
         point's error outside the dead zone (:meth:`_feedback_state`; at touchdown the dead zone
-        is empty, the ankle's reach is spent). Without it the reference ZMP
-        of the double support travels to the planned landing, and the stabilizer drives the CoM
-        after a foot that is not there. A landing the later steps cannot make up is a plan with
-        its violation reported (the step record's ``landed_replan`` False), whose reference CoM
-        is the bounded one: the stabilizer then drives the CoM toward it while the ZMP spans
-        both feet."""
+        is empty, the ankle's reach is spent). Without it the reference ZMP of the double
+        support travels to the planned landing, and the stabilizer drives the CoM after a foot
+        that is not there. The step keeps its planned end: after an early touchdown the ZMP
+        stays on the stance foot's travel until the planned touchdown, then moves to the landed
+        foot over r T. A landing the later steps cannot make up is a plan with its violation
+        reported (the step record's ``landed_replan`` False, counted), whose reference CoM is
+        the bounded one: the stabilizer then drives the CoM toward it while the ZMP spans both
+        feet."""
         assert self._replanner is not None
         pos, vel, _ = self._feedback_state(t, com, vcom, measured_position=False)
         lx, ly, lz = landed.tolist()
