@@ -1,4 +1,4 @@
-"""Independent references shared by several test modules (not a test module itself)."""
+"""Independent references and setups shared by several test modules (not a test module itself)."""
 
 from __future__ import annotations
 
@@ -17,3 +17,17 @@ def scipy_hull_margin(points: np.ndarray, p: np.ndarray) -> float:
         s = np.clip((p - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
         dist.append(np.linalg.norm(a + s * (b - a) - p))
     return float(min(dist) if inside else -min(dist))
+
+
+def home_compensator() -> tuple:
+    """The bundled legs at home: (Pinocchio model, q at MuJoCo's ``home`` keyframe, its
+    :class:`wbc_qp.Configuration`, a :class:`wbc_qp.StanceAnkleCompensator` on it)."""
+    from sim.robot import legs_frames, load_mujoco, load_pinocchio
+    from sim.state import StateMap
+    from wbc_qp import Configuration, StanceAnkleCompensator
+
+    model = load_pinocchio()
+    mj = load_mujoco()
+    q = StateMap(mj, model).q_to_pinocchio(mj.key("home").qpos)
+    cfg = Configuration(model, q=q, **legs_frames())
+    return model, q, cfg, StanceAnkleCompensator(cfg)

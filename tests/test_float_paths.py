@@ -12,16 +12,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import scipy.signal
+from _reference import home_compensator
 
 from sim import robot
-from sim.robot import legs_frames, load_mujoco, load_pinocchio
+from sim.robot import load_pinocchio
 from sim.sensors import FootForceTorque, FootSensorParams
 from sim.state import StateMap
 from wbc_qp import (
-    Configuration,
     Stabilizer,
     StabilizerGains,
-    StanceAnkleCompensator,
     WbcInputError,
     ZmpLowPass,
 )
@@ -64,11 +63,7 @@ def test_stabilizer_command_xy_is_4_10_and_the_array_form() -> None:
 def test_compensator_increments_make_the_sole_horizontal() -> None:
     """increments() (ankle pitch and roll entries): applied to the configuration they bring the
     sole normal to the vertical (Pinocchio), and they are the nonzero entries of compensation()."""
-    model = load_pinocchio()
-    mj = load_mujoco()
-    q = StateMap(mj, model).q_to_pinocchio(mj.key("home").qpos)
-    cfg = Configuration(model, q=q, **legs_frames())
-    comp = StanceAnkleCompensator(cfg)
+    model, q, cfg, comp = home_compensator()
     rng = np.random.default_rng(5)
     for _ in range(5):
         qt = q.copy()

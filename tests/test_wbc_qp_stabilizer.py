@@ -6,15 +6,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import scipy.signal
+from _reference import home_compensator
 from scipy.integrate import solve_ivp
 
-from sim.robot import legs_frames, load_mujoco, load_pinocchio
-from sim.state import StateMap
 from wbc_qp import (
-    Configuration,
     Stabilizer,
     StabilizerGains,
-    StanceAnkleCompensator,
     WbcInputError,
     ZmpLowPass,
     lipm_error_poles,
@@ -221,11 +218,7 @@ def test_low_pass_sections_match_sosfilt_and_stay_stable(order: int) -> None:
 
 
 def test_stance_ankle_compensator_makes_the_sole_horizontal() -> None:
-    model = load_pinocchio()
-    mj = load_mujoco()
-    q = StateMap(mj, model).q_to_pinocchio(mj.key("home").qpos)
-    cfg = Configuration(model, q=q, **legs_frames())
-    comp = StanceAnkleCompensator(cfg)
+    model, q, cfg, comp = home_compensator()
     assert np.abs(comp.compensation("left")).max() <= 1e-12  # already flat at home
     rng = np.random.default_rng(1)
     for _ in range(5):
@@ -249,11 +242,7 @@ def test_stance_ankle_compensator_makes_the_sole_horizontal() -> None:
 def test_stance_ankle_compensator_aims_the_sole_at_a_given_normal() -> None:
     """With a ground normal (a foot on a slope) the compensation brings the sole normal onto it
     (Pinocchio forward kinematics of the compensated configuration)."""
-    model = load_pinocchio()
-    mj = load_mujoco()
-    q = StateMap(mj, model).q_to_pinocchio(mj.key("home").qpos)
-    cfg = Configuration(model, q=q, **legs_frames())
-    comp = StanceAnkleCompensator(cfg)
+    model, q, cfg, comp = home_compensator()
     rng = np.random.default_rng(2)
     for _ in range(5):
         qt = q.copy()
