@@ -1,7 +1,8 @@
 """The one episode loop: a plant, a controller at its control rate, a monitor, a recorder, hooks.
 
-Per physics step: when a control tick is due (tick k at k / rate), the monitor checks the plant,
-the plant is measured, the controller computes its command, the plant receives it, the monitor
+Per physics step: when a control tick is due (tick k at k / rate), the plant counts its drives at
+their effort limit, the monitor checks the plant, the plant is measured, the controller computes
+its command, the plant receives it, the monitor
 checks the controller's status and the recorder records; then the hooks' ``before_physics``,
 one ``mj_step``, the hooks' ``after_physics``. The loop ends when the controller has finished or
 the monitor reports a fall (a result, never an exception). ``stand``, ``walk``, ``push`` and
@@ -79,6 +80,7 @@ class Episode:
 
     def _tick(self) -> None:
         t0 = time.perf_counter_ns()
+        self.plant.count_effort_saturation()
         fall = self.monitor.before_tick()
         if fall is not None:
             self._end(fall)

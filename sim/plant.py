@@ -74,6 +74,17 @@ class MujocoPlant:
         #: Nominal servo stiffness per actuator [N m/rad] (the model's kp).
         self.kp_nominal = m.actuator_gainprm[:, 0].copy()
         self._scale = np.ones(m.nu)
+        #: Effort limit per actuator [N m] (its force range's bound; inf when not force-limited).
+        limited = m.actuator_forcelimited.astype(bool)
+        self.effort_limit = np.where(
+            limited, np.minimum(-m.actuator_forcerange[:, 0], m.actuator_forcerange[:, 1]), np.inf
+        )
+        self._effort_at_limit = self.effort_limit * (1.0 - 1e-9)
+        #: Joint name of each actuator (the joint it drives).
+        self.actuator_joints = tuple(
+            mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, int(j)) or f"joint{j}"
+            for j in m.actuator_trnid[:, 0]
+        )
         self.reset()
 
     @property
@@ -91,8 +102,12 @@ class MujocoPlant:
         return self.state_map.joints_from_ctrl(self.kp_nominal)
 
     def reset(self) -> None:
-        """State and servo set-points of the ``home`` keyframe; nominal stiffness."""
+        """State and servo set-points of the ``home`` keyframe; nominal stiffness; the effort
+        counters (:meth:`count_effort_saturation`) cleared."""
         m, d = self.model, self.data
+        #: Samples counted by :meth:`count_effort_saturation`, and per actuator those at its limit.
+        self.effort_samples = 0
+        self.effort_saturated = np.zeros(m.nu, dtype=np.int64)
         mujoco.mj_resetDataKeyframe(m, d, self._key)
         self._set_scale(np.ones(m.nu))
         mujoco.mj_forward(m, d)
@@ -140,6 +155,21 @@ class MujocoPlant:
     def step(self) -> None:
         """One physics step (``mj_step``)."""
         mujoco.mj_step(self.model, self.data)
+
+    def count_effort_saturation(self) -> None:
+        """Count one sample of the actuators' efforts: those whose force of the last physics step
+        sat at its limit (MuJoCo clamps a servo's kp (q_ref - q) to the force range). A
+        saturated servo is a degraded mode of the plant: the command asked more torque than
+        the drive has (:meth:`effort_saturation`)."""
+        self.effort_samples += 1
+        self.effort_saturated += np.abs(self.data.actuator_force) >= self._effort_at_limit
+
+    def effort_saturation(self) -> dict[str, float]:
+        """Fraction of the counted samples (control ticks in a walk) at which each joint's drive
+        was at its effort limit, by joint name (0 before any sample)."""
+        n = max(self.effort_samples, 1)
+        counts = self.effort_saturated.tolist()
+        return {j: float(c) / n for j, c in zip(self.actuator_joints, counts, strict=True)}
 
     # ------------------------------------------------------------------ ground truth
     def base_height(self) -> float:

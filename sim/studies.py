@@ -177,9 +177,12 @@ def gait_grid_summary(walks: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
     ``walks`` are outcome records with ``period`` [s], ``double_support_ratio``,
     ``single_support_length`` [m], ``survived`` (no fall, every step and the stop), ``fell``,
-    ``fall_time`` [s], ``fall_cause``, ``steps_completed`` and ``steps_requested``. A failing
-    cell's ``fall_step`` is the step it fell in (``steps_completed + 1``; ``steps + 1``: in the
-    final stop), None when it did not fall (then its cause is ``"incomplete"``).
+    ``fall_time`` [s], ``fall_cause``, ``steps_completed`` and ``steps_requested``, optionally
+    ``effort_saturation_joint`` / ``effort_saturation_max`` (the drive most often at its effort
+    limit and its fraction of the control ticks). A failing cell's ``fall_step`` is the step it
+    fell in (``steps_completed + 1``; ``steps + 1``: in the final stop), None when it did not
+    fall (then its cause is ``"incomplete"``); its ``effort_joint`` / ``effort_fraction`` are
+    those of the walk.
     """
     failing = []
     for w in walks:
@@ -195,6 +198,8 @@ def gait_grid_summary(walks: Sequence[dict[str, Any]]) -> dict[str, Any]:
                 "cause": (w["fall_cause"] or "?").split(":")[0] if w["fell"] else "incomplete",
                 "steps_completed": w["steps_completed"],
                 "steps_requested": w["steps_requested"],
+                "effort_joint": w.get("effort_saturation_joint"),
+                "effort_fraction": w.get("effort_saturation_max") or 0.0,
             }
         )
     return {
@@ -237,6 +242,8 @@ def _gait_record(row: dict[str, Any]) -> dict[str, Any]:
         "steps_completed": o["steps_completed"],
         "steps_requested": o["steps_requested"],
         "steady_speed": o.get("steady_speed"),
+        "effort_saturation_joint": o.get("effort_saturation_joint"),
+        "effort_saturation_max": o.get("effort_saturation_max"),
     }
 
 
@@ -421,13 +428,16 @@ def push_map_line(summary: dict[str, Any], phases: Sequence[str]) -> dict[str, s
 
 def gait_grid_line(summary: dict[str, Any]) -> dict[str, str]:
     """The table cells of a gait grid: ``figure`` (cells that walked / cells), ``detail`` (the
-    first :data:`FIRST_FAILURES` failing cells: T, r, d_ss, fall step and cause)."""
+    first :data:`FIRST_FAILURES` failing cells: T, r, d_ss, fall step and cause, and the drive
+    most often at its effort limit with its fraction of the control ticks)."""
     steps = "/".join(str(s) for s in summary["steps"])
     figure = f"{summary['walked']} / {summary['cells']} cells walked {steps} steps"
     fails = summary["failing"]
     shown = []
     for c in fails[:FIRST_FAILURES]:
         at = f"step {c['fall_step']}, {c['cause']}" if c["fall_step"] is not None else c["cause"]
+        if c.get("effort_joint"):
+            at += f"; {c['effort_joint']} at its effort limit {100.0 * c['effort_fraction']:.0f} %"
         shown.append(
             f"T {c['period']:g} r {c['double_support_ratio']:g} "
             f"d_ss {c['single_support_length']:g} ({at})"

@@ -302,6 +302,7 @@ class WalkReport:
             ),
             f"  tick                 median {f('tick_us_median', 1.0, '.0f')} µs, "
             f"p90 {f('tick_us_p90', 1.0, '.0f')} µs; QP fallbacks {m.get('qp_fallbacks', 0)}",
+            f"  effort at limit      {effort_line(m.get('effort_saturation') or {})}",
         ]
         if p.turn_per_step != 0.0 and "final_feet_yaw" in m:
             cl, cr = (math.degrees(v) for v in m["commanded_feet_yaw"])
@@ -320,6 +321,17 @@ class WalkReport:
             f"(real-time factor {self.real_time_factor:.2f})"
         )
         return "\n".join(rows)
+
+
+def effort_line(saturation: dict[str, float], top: int = 3) -> str:
+    """The report's line of drives at their effort limit: the ``top`` joints by fraction of the
+    control ticks (``saturation``: joint name -> fraction), or "none"."""
+    hot = sorted(((v, k) for k, v in saturation.items() if v > 0.0), reverse=True)
+    if not hot:
+        return "none (no drive reached its effort limit)"
+    shown = ", ".join(f"{k} {100.0 * v:.1f} %" for v, k in hot[:top])
+    more = f" (+{len(hot) - top} more joints)" if len(hot) > top else ""
+    return f"{shown} of the control ticks{more}"
 
 
 #: Walking steps left out at the start of :func:`steady_speed` (the acceleration from rest).
@@ -517,6 +529,11 @@ class WalkSimulation(PlantViews):
         metrics["replans_infeasible"] = int(ctrl.replans_infeasible)
         metrics["touchdown_replans"] = int(ctrl.touchdown_replans)
         metrics["touchdown_replans_infeasible"] = int(ctrl.touchdown_replans_infeasible)
+        sat = plant.effort_saturation()
+        metrics["effort_saturation"] = sat
+        top = max(sat, key=sat.__getitem__) if sat else None
+        metrics["effort_saturation_max"] = sat[top] if top is not None else 0.0
+        metrics["effort_saturation_joint"] = top if top is not None and sat[top] > 0.0 else None
         end = ep.end_time if ep.end_time is not None else plant.time
         com = plant.com()
         if ctrl.walk_start_x is not None:

@@ -182,6 +182,17 @@ def test_gait_grid_summary_of_a_hand_built_grid() -> None:
     )
     more = gait_grid_summary([*walks, cell(1.5, 0.3, 0.0, 5, "base_height")])
     assert gait_grid_line(more)["detail"].endswith(" +1 more")
+    # the drive most often at its effort limit, when the walk reports one
+    hot = {**cell(0.5, 0.3, 0.0, 6, "base_height"), "effort_saturation_joint": "right_hip_pitch",
+           "effort_saturation_max": 0.376}  # fmt: skip
+    s = gait_grid_summary([hot])
+    assert (s["failing"][0]["effort_joint"], s["failing"][0]["effort_fraction"]) == (
+        "right_hip_pitch",
+        0.376,
+    )
+    assert gait_grid_line(s)["detail"] == (
+        "failing: T 0.5 r 0.3 d_ss 0 (step 7, base_height; right_hip_pitch at its effort limit 38 %)"
+    )
 
 
 def test_study_rows_table_and_bad_input() -> None:

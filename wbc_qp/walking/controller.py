@@ -532,6 +532,10 @@ class WalkingController:
             )  # fmt: skip
             self.phase = Phase.SINGLE
         self.step_t0 = t
+        #: Whether the swing foot has left the ground in this single support (its sensed normal
+        #: force at most ``contact_threshold``): an early touchdown needs it (a foot that has not
+        #: lifted yet, e.g. one still loaded after a push toward it, has not touched down).
+        self._lifted = False
         self.touchdown_time = t + (self.swing.duration if self.swing is not None else p.swing_duration)
         #: End of the current step (its double support) [s].
         self.step_end = t + self.reference.duration
@@ -855,10 +859,14 @@ class WalkingController:
         elif ph.single_support:
             s = t - self.step_t0
             swing_side = 1 - SIDES.index(self.stance)
+            fz_swing = float(normal[swing_side])
+            if fz_swing <= p.contact_threshold:
+                self._lifted = True
             early = (
                 p.touchdown_detection
+                and self._lifted
                 and s >= p.touchdown_min_fraction * (self.touchdown_time - self.step_t0)
-                and float(normal[swing_side]) > p.touchdown_force
+                and fz_swing > p.touchdown_force
             )
             if t >= self.touchdown_time - 1e-9 or early:
                 late = t - self.touchdown_time
