@@ -17,6 +17,7 @@ steps and stops.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -122,8 +123,9 @@ class KinematicPlant:
         )
 
 
-@pytest.fixture(scope="module")
-def kinematic_walk() -> tuple[WalkingController, KinematicPlant, dict[str, float]]:
+def _kinematic_setup(**overrides: object) -> tuple[WalkingRobot, WalkingParameters, KinematicPlant]:
+    """The bundled legs as a :class:`WalkingRobot`, walk parameters for the kinematic plant
+    (``overrides`` on top) and the plant in the home posture."""
     model = load_pinocchio()
     mj = load_mujoco()
     q_home = np.array(model.referenceConfigurations["home"])
@@ -131,19 +133,25 @@ def kinematic_walk() -> tuple[WalkingController, KinematicPlant, dict[str, float
     feet["right"] = FootRectangle(-0.08, 0.13, -0.08, 0.06)
     kp = np.full(12, float(mj.actuator_gainprm[0, 0]))
     robot = WalkingRobot(model, SOLES, feet, "base", kp, velocity_limit_vector(model), math.radians(20))
-    params = WalkingParameters(
-        steps=4,
-        gain_time=0.001,  # q + q̇ δt with δt = the control period: exact differential kinematics
-        load_feedforward="none",  # perfect servos carry no load offset
-        ankle_compensator=False,  # the kinematic plant's soles are flat by construction
-        touchdown_detection=False,
+    kw: dict = {
+        "steps": 4,
+        "gain_time": 0.001,  # q + q̇ δt with δt = the control period: exact differential kinematics
+        "load_feedforward": "none",  # perfect servos carry no load offset
+        "ankle_compensator": False,  # the kinematic plant's soles are flat by construction
+        "touchdown_detection": False,
         # The ZMP feedback of (4.10) needs a plant with dynamics: on a kinematic plant the LIPM
         # ZMP is the second difference of the commanded CoM, an algebraic loop of gain ~300.
-        stabilizer=False,
-        settle_time=0.05,
-        hold_time=0.3,
-    )
-    plant = KinematicPlant(model, q_home, 1.0 / params.control_rate)
+        "stabilizer": False,
+        "settle_time": 0.05,
+        "hold_time": 0.3,
+    }
+    params = WalkingParameters(**{**kw, **overrides})
+    return robot, params, KinematicPlant(model, q_home, 1.0 / params.control_rate)
+
+
+@pytest.fixture(scope="module")
+def kinematic_walk() -> tuple[WalkingController, KinematicPlant, dict[str, float]]:
+    robot, params, plant = _kinematic_setup()
     ctrl = WalkingController(robot, params, plant.measure())
     errs: list[float] = []
     landed: dict[int, float] = {}
@@ -190,6 +198,46 @@ def test_kinematic_plant_feet_land_where_planned(kinematic_walk) -> None:  # typ
 def test_kinematic_plant_com_follows_the_lipm_plan(kinematic_walk) -> None:  # type: ignore[no-untyped-def]
     _, _, fig = kinematic_walk
     assert fig["com_rms"] < 4e-3  # m (measured 1.8 mm: the P law's lag, no stabilizer)
+
+
+def _first_touchdown(force_at: object, **overrides: object) -> tuple[float, float]:
+    """(touchdown, planned) [s after lift-off] of the first step on the kinematic plant, the
+    swing foot's sensed normal force replaced by ``force_at(s)`` [N] (s: time since lift-off
+    over the planned swing duration) during that single support."""
+    robot, params, plant = _kinematic_setup(touchdown_detection=True, **overrides)
+    ctrl = WalkingController(robot, params, plant.measure())
+    for _ in range(5000):
+        meas = plant.measure()
+        if ctrl.phase == Phase.SINGLE and ctrl.step_index == 0:
+            swing = 1 if ctrl.stance == "left" else 0
+            planned = ctrl.touchdown_time - ctrl.step_t0
+            wrenches = meas.foot_wrenches.copy()
+            wrenches[swing] = 0.0
+            wrenches[swing, 2] = force_at((meas.t - ctrl.step_t0) / planned)  # type: ignore[operator]
+            meas = replace(meas, foot_wrenches=wrenches)
+        cmd = ctrl.update(meas)
+        if ctrl.step_index == 0 and ctrl.phase == Phase.DOUBLE:
+            return float(ctrl.step_records[0]["touchdown"]), planned
+        if ctrl.phase == Phase.SINGLE:
+            plant.lift("right" if ctrl.stance == "left" else "left")
+        plant.apply(cmd)
+    raise AssertionError("no touchdown")
+
+
+def test_touchdown_needs_the_swing_foot_to_have_lifted() -> None:
+    # A swing foot that never unloads (still carrying load, e.g. after a push toward it) has not
+    # touched down again: the double support starts at the planned touchdown.
+    touchdown, planned = _first_touchdown(lambda s: 200.0)
+    assert abs(touchdown - planned) < 1.5e-3
+    # Lifted (no force), then a contact at 40 % of the swing: a touchdown there with feedback
+    # stepping (fraction 0.3), ignored until 70 % without it (the fraction's default 0.7).
+    contact = lambda s: 0.0 if s < 0.4 else 200.0  # noqa: E731
+    touchdown, planned = _first_touchdown(contact, feedback_rate=50.0)
+    assert abs(touchdown - 0.4 * planned) < 1.5e-3
+    touchdown, planned = _first_touchdown(contact)
+    assert abs(touchdown - 0.7 * planned) < 1.5e-3
+    touchdown, planned = _first_touchdown(contact, touchdown_min_fraction=0.5, feedback_rate=50.0)
+    assert abs(touchdown - 0.5 * planned) < 1.5e-3
 
 
 def test_controller_refuses_a_walk_beyond_the_planner_range() -> None:

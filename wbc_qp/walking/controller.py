@@ -144,6 +144,7 @@ class WalkingController:
         self._inv_kp = 1.0 / self._kp
         self._soft = {"left": False, "right": False}
         self._mass = float(pin.computeTotalMass(m))
+        self._touchdown_fraction = p.touchdown_fraction
         self._force = np.array([0.0, 0.0, self._mass * _GRAVITY])
         self._force_xy = self._force[0:2]  # (a view)
         self._wrench = np.zeros(6)
@@ -865,7 +866,7 @@ class WalkingController:
             early = (
                 p.touchdown_detection
                 and self._lifted
-                and s >= p.touchdown_min_fraction * (self.touchdown_time - self.step_t0)
+                and s >= self._touchdown_fraction * (self.touchdown_time - self.step_t0)
                 and fz_swing > p.touchdown_force
             )
             if t >= self.touchdown_time - 1e-9 or early:

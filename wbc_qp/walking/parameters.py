@@ -117,10 +117,12 @@ class WalkingParameters:
     Implementation notes (4.3.1.5)
         ``ankle_compensator``, ``compensator_gain`` (4.14); ``landing_ankle_kp`` [N m/rad] of the
         swing ankle from ``landing_lead`` [s] before the planned touchdown to ``landing_lag`` [s]
-        after it; ``touchdown_detection``: double support starts early when the swing foot's
-        sensed normal force exceeds ``touchdown_force`` [N] after ``touchdown_min_fraction`` of
-        the swing (a threshold well above the sensor noise); a foot is in contact (support
-        polygon, ZMP) when its sensed normal force exceeds ``contact_threshold`` [N].
+        after it; ``touchdown_detection``: double support starts early when the swing foot,
+        having left the ground (its sensed normal force at most ``contact_threshold``), senses a
+        normal force above ``touchdown_force`` [N] (a threshold well above the sensor noise)
+        after ``touchdown_min_fraction`` of the swing (None: :attr:`touchdown_fraction`); a foot
+        is in contact (support polygon, ZMP) when its sensed normal force exceeds
+        ``contact_threshold`` [N].
     Start / stop
         ``settle_time`` [s] in ``home``; ``start_duration`` [s] of the double-support CoM shift,
         the last ``start_transfer`` [s] of which moves the ZMP onto the stance foot; ``stop`` (the
@@ -223,7 +225,7 @@ class WalkingParameters:
     landing_lead: float = 0.05
     landing_lag: float = 0.03
     touchdown_detection: bool = True
-    touchdown_min_fraction: float = 0.7
+    touchdown_min_fraction: float | None = None
     touchdown_force: float = 50.0
     contact_threshold: float = 10.0
     ground_adaptation: bool = False
@@ -293,7 +295,8 @@ class WalkingParameters:
         check_number("landing_ankle_kp", self.landing_ankle_kp, 0.0, 3000.0, "N m/rad")
         check_number("landing_lead", self.landing_lead, 0.0, 1.0, "s")
         check_number("landing_lag", self.landing_lag, 0.0, 1.0, "s")
-        check_number("touchdown_min_fraction", self.touchdown_min_fraction, 0.0, 1.0)
+        if self.touchdown_min_fraction is not None:
+            check_number("touchdown_min_fraction", self.touchdown_min_fraction, 0.0, 1.0)
         check_number("touchdown_force", self.touchdown_force, 0.0, 1000.0, "N")
         check_number("feedback_rate", self.feedback_rate, 0.0, self.control_rate, "Hz")
         check_number("feedback_deadband", self.feedback_deadband, 0.0, 1.0)
@@ -442,6 +445,21 @@ class WalkingParameters:
     def to_dict(self) -> dict[str, Any]:
         """The parameters as a JSON-ready dict."""
         return asdict(self)
+
+    @property
+    def touchdown_fraction(self) -> float:
+        """The swing fraction after which a contact is a touchdown: ``touchdown_min_fraction``,
+        or by default 0.7, and 0.3 with feedback stepping. With feedback stepping each touchdown
+        replans the double support on the foot where it landed, so a swing foot that meets the
+        ground early (a scuff after a push, the base rolled) is taken as landed there; without
+        it the double support moves the ZMP to the planned landing, and an early contact is
+        better ignored until late in the swing. Measured on the bundled legs
+        (``sim bench --only push_map``, QP, 50 Hz, against 0.7): the smallest push that fell
+        rose by 50 N in 5 of the 16 direction x phase cells and fell in none; without feedback
+        stepping 0.3 made the ``feedback_push`` row's QP walk fall in step 3."""
+        if self.touchdown_min_fraction is not None:
+            return self.touchdown_min_fraction
+        return 0.3 if self.feedback_rate > 0.0 else 0.7
 
     @property
     def swing_duration(self) -> float:
