@@ -98,6 +98,9 @@ def push_map_summary(
     (direction, phase, force) of the grid exactly once. A cell whose forces all survived has
     ``min_fall_force`` None (printed ``> max``); ``survived_above`` lists the forces above the
     smallest fall that survived (the outcome is not monotone in the force, issue 11).
+    ``fall_causes`` counts the falls by cause (``fall_cause`` up to its first colon; the walk's
+    own fall criteria, the filtered ZMP outside the support for ``zmp_grace_time`` included),
+    most frequent first.
 
     Per axis (``x``: the directions ±x; ``y``: ±y) the headline is the smallest fall of its
     cells as an impulse ``force * duration`` [N s], with the cell it came from; ``met`` is
@@ -161,9 +164,15 @@ def push_map_summary(
             "met": met,
             "directions": sorted({c["direction"] for c in mine}),
         }
+    causes: dict[str, int] = {}
+    for w in by.values():
+        if w["fell"]:
+            cause = (w.get("fall_cause") or "unknown").split(":")[0]
+            causes[cause] = causes.get(cause, 0) + 1
     return {
         "walks": len(by),
         "fell": sum(bool(w["fell"]) for w in by.values()),
+        "fall_causes": dict(sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))),
         "not_applied": sum(not w["applied"] for w in by.values()),
         "non_monotone_cells": sum(bool(c["survived_above"]) for c in cells),
         "duration": duration,
@@ -401,7 +410,7 @@ def _impulse(x: float | None, top: float) -> str:
 def push_map_line(summary: dict[str, Any], phases: Sequence[str]) -> dict[str, str]:
     """The table cells of a push map: ``figure`` (per axis the smallest fall [N s] and its
     cell), ``target`` (met or not), ``detail`` (per direction the smallest fall [N] at each
-    phase, ``>max`` when none fell)."""
+    phase, ``>max`` when none fell; the falls by cause)."""
     fig, tgt = [], []
     for axis, a in summary["axes"].items():
         where = f" ({a['cell']})" if a["cell"] else ""
@@ -419,6 +428,9 @@ def push_map_line(summary: dict[str, Any], phases: Sequence[str]) -> dict[str, s
         ]
         parts.append(f"{_signed(d)} {'/'.join(vals)}")
     detail = f"smallest fall [N] at {'/'.join(phases)}: " + ", ".join(parts)
+    if summary.get("fall_causes"):
+        by_cause = ", ".join(f"{k} {v}" for k, v in summary["fall_causes"].items())
+        detail += f"; falls by cause: {by_cause}"
     if summary["non_monotone_cells"]:
         detail += f"; {summary['non_monotone_cells']} cell(s) survive a force above their first fall"
     if summary["not_applied"]:

@@ -92,7 +92,10 @@ def test_zmp_push_rows_compare_the_qp_with_and_without_the_zmp_constraint() -> N
 
 # ------------------------------------------------------------------------------ study rows
 def _push_walk(direction: str, phase: str, force: float, fell: bool) -> dict[str, object]:
-    return {"direction": direction, "phase": phase, "force": force, "fell": fell, "applied": True}
+    # a made-up cause per fall: the ZMP criterion above 200 N, the base height at or below
+    cause = None if not fell else ("zmp_outside_support" if force > 200.0 else "base_height")
+    return {"direction": direction, "phase": phase, "force": force, "fell": fell, "applied": True,
+            "fall_cause": cause}  # fmt: skip
 
 
 def test_push_map_summary_of_a_hand_built_scan() -> None:
@@ -130,6 +133,9 @@ def test_push_map_summary_of_a_hand_built_scan() -> None:
     assert line["target"] == "x > 30 N s: not met, y > 25 N s: not met"
     assert "+x 250/200, -x >300/300, +y 150/>300" in line["detail"]
     assert "1 cell(s) survive a force above their first fall" in line["detail"]
+    # 9 falls: 150, 200 (y mid), 200 (x double) at or below 200 N, the other 6 above
+    assert s["fall_causes"] == {"zmp_outside_support": 6, "base_height": 3}
+    assert "falls by cause: zmp_outside_support 6, base_height 3" in line["detail"]
 
 
 def test_push_map_axis_without_a_fall_is_above_the_grid() -> None:
