@@ -2,11 +2,11 @@
 
 Per physics step: when a control tick is due (tick k at k / rate), the plant counts its drives at
 their effort limit, the monitor checks the plant, the plant is measured, the controller computes
-its command, the plant receives it, the monitor
-checks the controller's status and the recorder records; then the hooks' ``before_physics``,
-one ``mj_step``, the hooks' ``after_physics``. The loop ends when the controller has finished or
-the monitor reports a fall (a result, never an exception). ``stand``, ``walk``, ``push`` and
-``bench`` all run on it; pushes, video frames and the viewer are hooks.
+its command, the plant receives it, the monitor checks the controller's status and the recorder
+records; then the hooks' ``before_physics``, one ``mj_step``, the hooks' ``after_physics``. The
+loop ends when the controller has finished or the monitor reports a fall (a result, never an
+exception). ``stand``, ``walk``, ``push`` and ``bench`` all run on it; pushes, video frames and
+the viewer are hooks.
 """
 
 from __future__ import annotations
