@@ -74,12 +74,12 @@ class MujocoPlant:
         #: Nominal servo stiffness per actuator [N m/rad] (the model's kp).
         self.kp_nominal = m.actuator_gainprm[:, 0].copy()
         self._scale = np.ones(m.nu)
-        #: Effort limit per actuator [N m] (its force range's bound; inf when not force-limited).
+        #: Effort range per actuator (2, nu) [N m]: its force range, (-inf, inf) when not
+        #: force-limited.
         limited = m.actuator_forcelimited.astype(bool)
-        self.effort_limit = np.where(
-            limited, np.minimum(-m.actuator_forcerange[:, 0], m.actuator_forcerange[:, 1]), np.inf
-        )
-        self._effort_at_limit = self.effort_limit * (1.0 - 1e-9)
+        self.effort_range = np.where(limited, m.actuator_forcerange.T, [[-np.inf], [np.inf]])
+        # a force within 1e-9 (relative) of a bound sits at it (MuJoCo's clamp returns the bound)
+        self._effort_low, self._effort_high = self.effort_range * (1.0 - 1e-9)
         #: Joint name of each actuator (the joint it drives).
         self.actuator_joints = tuple(
             mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, int(j)) or f"joint{j}"
@@ -161,8 +161,9 @@ class MujocoPlant:
         sat at its limit (MuJoCo clamps a servo's kp (q_ref - q) to the force range). A
         saturated servo is a degraded mode of the plant: the command asked more torque than
         the drive has (:meth:`effort_saturation`)."""
+        f = self.data.actuator_force
         self.effort_samples += 1
-        self.effort_saturated += np.abs(self.data.actuator_force) >= self._effort_at_limit
+        self.effort_saturated += (f >= self._effort_high) | (f <= self._effort_low)
 
     def effort_saturation(self) -> dict[str, float]:
         """Fraction of the counted samples (control ticks in a walk) at which each joint's drive

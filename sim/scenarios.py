@@ -32,11 +32,10 @@ the walk finishes. (Issue 10's search, 6-step walks, pushes at step 3 mid single
 pushes of 100-300 N along ±x, ±y this is the one whose outcome the constraint changes; up to
 150 N both stand, at 300 N both fall.) ``feedback_push``: both controllers with and without
 feedback stepping (50 Hz, ``feedback_rate``) under a 225 N push toward +x in step 3 (the QP,
-with its drive-speed limits, walks either way; the
-pseudo-inverse falls either way since the dead zone scales with the ankle's reach, it walked
-with feedback before; the ``push_map`` study row of :mod:`sim.studies` is the full picture);
-``speed_profile``: a commanded speed 0 -> 0.5 -> 0.1 -> 0 m/s, each step's period
-chosen by case I for it.
+with its drive-speed limits, walks either way; the pseudo-inverse falls either way since the
+dead zone scales with the ankle's reach, it walked with feedback before; the ``push_map`` study
+row of :mod:`sim.studies` is the full picture); ``speed_profile``: a commanded speed
+0 -> 0.5 -> 0.1 -> 0 m/s, each step's period chosen by case I for it.
 
 ``--quick`` shortens every scenario (see :func:`scenarios`) so that the table runs in minutes.
 

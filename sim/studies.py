@@ -83,6 +83,11 @@ def _axis(direction: str) -> str:
 
 
 # ----------------------------------------------------------------------------- aggregation
+def _cause(walk: dict[str, Any]) -> str:
+    """A fallen walk's cause without its detail (``fall_cause`` up to its first colon)."""
+    return (walk.get("fall_cause") or "unknown").split(":")[0]
+
+
 def push_map_summary(
     walks: Sequence[dict[str, Any]],
     directions: Sequence[str],
@@ -167,7 +172,7 @@ def push_map_summary(
     causes: dict[str, int] = {}
     for w in by.values():
         if w["fell"]:
-            cause = (w.get("fall_cause") or "unknown").split(":")[0]
+            cause = _cause(w)
             causes[cause] = causes.get(cause, 0) + 1
     return {
         "walks": len(by),
@@ -204,7 +209,7 @@ def gait_grid_summary(walks: Sequence[dict[str, Any]]) -> dict[str, Any]:
                 "single_support_length": w["single_support_length"],
                 "fall_step": w["steps_completed"] + 1 if w["fell"] else None,
                 "fall_time": w["fall_time"],
-                "cause": (w["fall_cause"] or "?").split(":")[0] if w["fell"] else "incomplete",
+                "cause": _cause(w) if w["fell"] else "incomplete",
                 "steps_completed": w["steps_completed"],
                 "steps_requested": w["steps_requested"],
                 "effort_joint": w.get("effort_saturation_joint"),

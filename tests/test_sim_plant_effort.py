@@ -17,9 +17,9 @@ from sim.walk import WalkSimulation, effort_line, walk_parameters
 class _ServoLaw:
     """Hook: the unclamped servo force of every actuator before each physics step."""
 
-    def __init__(self, limit: np.ndarray) -> None:
-        self.limit = limit
-        self.at_limit = np.zeros(limit.shape[0], dtype=np.int64)
+    def __init__(self, low: np.ndarray, high: np.ndarray) -> None:
+        self.low, self.high = low, high
+        self.at_limit = np.zeros(low.shape[0], dtype=np.int64)
         self.steps = 0
 
     def before_physics(self, episode: Episode) -> None:
@@ -29,7 +29,7 @@ class _ServoLaw:
         v = d.qvel[m.jnt_dofadr[j]]
         raw = m.actuator_gainprm[:, 0] * d.ctrl + m.actuator_biasprm[:, 0]
         raw = raw + m.actuator_biasprm[:, 1] * q + m.actuator_biasprm[:, 2] * v
-        self.at_limit += np.abs(raw) >= self.limit
+        self.at_limit += (raw >= self.high) | (raw <= self.low)
         self.steps += 1
 
     def after_physics(self, episode: Episode) -> None:
@@ -45,9 +45,9 @@ def test_effort_saturation_counts_the_servo_law_beyond_the_force_range() -> None
     model = build_mujoco(desc, desc.build_pinocchio())
     names = [model.actuator(i).name for i in range(model.nu)]
     knee = names.index("left_knee")
-    model.actuator_forcerange[knee] *= 0.4  # a weak left knee: saturated part of the time
-    limit = np.minimum(-model.actuator_forcerange[:, 0], model.actuator_forcerange[:, 1])
-    law = _ServoLaw(limit)
+    # a weak left knee, asymmetric (saturated part of the time, at one bound only)
+    model.actuator_forcerange[knee] *= (0.4, 0.6)
+    law = _ServoLaw(model.actuator_forcerange[:, 0].copy(), model.actuator_forcerange[:, 1].copy())
     sim = WalkSimulation(params, model=model, hooks=[law])
     report = sim.run()
 
