@@ -228,6 +228,7 @@ def test_touchdown_needs_the_swing_foot_to_have_lifted() -> None:
     # A swing foot that never unloads (still carrying load, e.g. after a push toward it) has not
     # touched down again: the double support starts at the planned touchdown.
     touchdown, planned = _first_touchdown(lambda s: 200.0)
+    assert planned == pytest.approx(0.9, abs=1e-9)  # the swing T (1 - r) of T = 1 s, r = 0.1
     assert abs(touchdown - planned) < 1.5e-3
     # Lifted (no force), then a contact at 40 % of the swing: a touchdown there with feedback
     # stepping (fraction 0.3), ignored until 70 % without it (the fraction's default 0.7).
