@@ -15,6 +15,7 @@ Public API::
 Inputs have physical ranges (:mod:`lipm_opt.errors`); plans obey ``GaitParameters.reach``.
 """
 
+from .capture import CaptureAxis, capture_margins, push_capture_bound
 from .com import BoundedCom
 from .constrained import ConstrainedSolution, axis_qp, solve_constrained
 from .errors import (
@@ -34,6 +35,7 @@ from .zmp import PiecewiseZmp
 
 __all__ = [
     "BoundedCom",
+    "CaptureAxis",
     "Case2Model",
     "ConstrainedSolution",
     "ConstrainedSolveError",
@@ -54,11 +56,13 @@ __all__ = [
     "SteppingLimits",
     "SwingTrajectory",
     "axis_qp",
+    "capture_margins",
     "case2_model",
     "period_for_speed",
     "plan_in_heading",
     "plan_step",
     "plan_stop",
+    "push_capture_bound",
     "quintic_swing",
     "solve_constrained",
     "solve_period",

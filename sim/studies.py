@@ -95,6 +95,7 @@ def push_map_summary(
     forces: Sequence[float],
     duration: float,
     targets: dict[str, float] | None = None,
+    bounds: dict[str, dict[str, float | None]] | None = None,
 ) -> dict[str, Any]:
     """The push map of a scan: per (direction, phase) the smallest force that fell [N].
 
@@ -112,6 +113,11 @@ def push_map_summary(
     whether it lies above the target (``targets``, default :data:`PUSH_TARGETS`), and, when
     nothing fell on that axis, whether the largest force tried reaches the target (None: the
     axis was not pushed).
+
+    ``bounds`` (optional, :func:`sim.capture.push_capture_bounds`) gives per direction and phase
+    the LIPM capture bound [N s]: each cell gets it as ``capture_bound``, and each axis its
+    smallest one with its cell (``bound_min``, ``bound_cell``): what the robot's model allows
+    at best, against which the smallest fall and the target read.
     """
     targets = PUSH_TARGETS if targets is None else targets
     grid = sorted(float(f) for f in forces)
@@ -144,6 +150,7 @@ def push_map_summary(
                     "min_fall_force": first,
                     "min_fall_impulse": None if first is None else first * duration,
                     "survived_above": above,
+                    "capture_bound": None if bounds is None else bounds.get(d, {}).get(p),
                 }
             )
     axes: dict[str, Any] = {}
@@ -161,9 +168,14 @@ def push_map_summary(
         else:
             impulse = None
             met = None if target is None else top >= target
+        bounded = [c for c in mine if c["capture_bound"] is not None]
+        low = min(bounded, key=lambda c: c["capture_bound"]) if bounded else None
         axes[axis] = {
+            "bound_min": None if low is None else low["capture_bound"],
+            "bound_cell": None if low is None else f"{_signed(low['direction'])} {low['phase']}",
             "min_fall_impulse": impulse,
             "cell": None if worst is None else f"{_signed(worst['direction'])} {worst['phase']}",
+            "cell_bound": None if worst is None else worst["capture_bound"],
             "max_impulse": top,
             "target": target,
             "met": met,
@@ -328,8 +340,13 @@ class PushMapStudy:
 
     def summarize(self, rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         """The study's result from its walks' sweep rows (in :meth:`runs` order)."""
+        from sim.capture import push_capture_bounds
+
         walks = [_push_record(run, row) for run, row in zip(self.runs(), rows, strict=True)]
-        summary = push_map_summary(walks, self.directions, self.phases, self.forces, self.duration)
+        bounds = push_capture_bounds(self.params, self.directions, self.phases, self.step, self.duration)
+        summary = push_map_summary(
+            walks, self.directions, self.phases, self.forces, self.duration, bounds=bounds
+        )
         return self._result(summary, walks)
 
     def _result(self, summary: dict[str, Any], walks: list[dict[str, Any]]) -> dict[str, Any]:
@@ -417,12 +434,18 @@ def push_map_line(summary: dict[str, Any], phases: Sequence[str]) -> dict[str, s
     cell), ``target`` (met or not), ``detail`` (per direction the smallest fall [N] at each
     phase, ``>max`` when none fell; the falls by cause)."""
     fig, tgt = [], []
+    cells_by = {(c["direction"], c["phase"]): c for c in summary["cells"]}
     for axis, a in summary["axes"].items():
         where = f" ({a['cell']})" if a["cell"] else ""
+        if a["cell"] and a.get("cell_bound") is not None:
+            where = f" ({a['cell']}, LIPM bound {a['cell_bound']:.1f})"
         fig.append(f"{axis}: {_impulse(a['min_fall_impulse'], a['max_impulse'])} N s{where}")
         if a["target"] is not None:
             ok = {True: "met", False: "not met", None: "-"}[a["met"]]
-            tgt.append(f"{axis} > {a['target']:g} N s: {ok}")
+            low = ""
+            if a.get("bound_min") is not None:
+                low = f" (LIPM bound {a['bound_min']:.1f} at {a['bound_cell']})"
+            tgt.append(f"{axis} > {a['target']:g} N s: {ok}{low}")
     top = max(summary["cells"][0]["forces"]) if summary["cells"] else 0.0
     parts = []
     for d in dict.fromkeys(c["direction"] for c in summary["cells"]):
@@ -433,6 +456,15 @@ def push_map_line(summary: dict[str, Any], phases: Sequence[str]) -> dict[str, s
         ]
         parts.append(f"{_signed(d)} {'/'.join(vals)}")
     detail = f"smallest fall [N] at {'/'.join(phases)}: " + ", ".join(parts)
+    bounds = []
+    for d in dict.fromkeys(c["direction"] for c in summary["cells"]):
+        vals = [cells_by[d, p]["capture_bound"] for p in phases]
+        if all(v is not None for v in vals):
+            bounds.append(f"{_signed(d)} {'/'.join(f'{v:.0f}' for v in vals)}")
+    if bounds:
+        detail += "; LIPM capture bound [N s] (ideal stepping in the robot's limits): " + ", ".join(
+            bounds
+        )
     if summary.get("fall_causes"):
         by_cause = ", ".join(f"{k} {v}" for k, v in summary["fall_causes"].items())
         detail += f"; falls by cause: {by_cause}"

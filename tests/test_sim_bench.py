@@ -136,6 +136,25 @@ def test_push_map_summary_of_a_hand_built_scan() -> None:
     # 9 falls: 150, 200 (y mid), 200 (x double) at or below 200 N, the other 6 above
     assert s["fall_causes"] == {"zmp_outside_support": 6, "base_height": 3}
     assert "falls by cause: zmp_outside_support 6, base_height 3" in line["detail"]
+    assert "LIPM" not in line["detail"] + line["figure"] + line["target"]  # no bounds given
+    # with hand-given capture bounds [N s]: each cell carries its own, each axis its smallest
+    bounds = {"x": {"mid": 50.0, "double": 40.0}, "-x": {"mid": 90.0, "double": 80.0},
+              "y": {"mid": 60.0, "double": 26.0}}  # fmt: skip
+    b = push_map_summary(walks, ("x", "-x", "y"), ("mid", "double"), forces, 0.1, bounds=bounds)
+    assert {(c["direction"], c["phase"]): c["capture_bound"] for c in b["cells"]} == {
+        (d, p): v for d, row in bounds.items() for p, v in row.items()
+    }
+    assert (b["axes"]["x"]["bound_min"], b["axes"]["x"]["bound_cell"]) == (40.0, "+x double")
+    assert (b["axes"]["y"]["bound_min"], b["axes"]["y"]["bound_cell"]) == (26.0, "+y double")
+    bl = push_map_line(b, ("mid", "double"))
+    assert bl["figure"] == (
+        "x: 20.0 N s (+x double, LIPM bound 40.0), y: 15.0 N s (+y mid, LIPM bound 60.0)"
+    )
+    assert bl["target"] == (
+        "x > 30 N s: not met (LIPM bound 40.0 at +x double), "
+        "y > 25 N s: not met (LIPM bound 26.0 at +y double)"
+    )
+    assert "LIPM capture bound [N s] (ideal stepping in the robot's limits): +x 50/40, " in bl["detail"]
 
 
 def test_push_map_axis_without_a_fall_is_above_the_grid() -> None:
@@ -264,7 +283,10 @@ def test_study_rows_run_on_the_bench_pool_match_their_own_walks(
     for w in p["walks"]:
         res = direct[w["force"]]
         assert (w["fell"], w["steps_completed"]) == (res.report.fell, res.report.steps_completed)
-    assert "x: 100.0 N s (+x mid)" in d["study_table"] and "+x 1000" in d["study_table"]
+    bound = cell["capture_bound"]  # the row's LIPM capture bound of the cell, on its figure
+    assert 0.0 < bound < 1000.0
+    assert f"x: 100.0 N s (+x mid, LIPM bound {bound:.1f})" in d["study_table"]
+    assert "+x 1000" in d["study_table"]
     # the gait grid: the cells whose own WalkSimulation walked every step
     ran = []
     for T, r, ds in gait.cells:
