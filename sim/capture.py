@@ -33,7 +33,13 @@ from sim.push import Push, _PushHook
 from sim.walk import WalkParameters, WalkSimulation
 from wbc_qp.walking import Phase
 
-__all__ = ["axis_models", "push_capture_bounds", "push_states"]
+__all__ = ["CaptureError", "axis_models", "push_capture_bounds", "push_states"]
+
+
+class CaptureError(RuntimeError):
+    """No capture bound for this walk (a turning or speed-profile walk, whose steps are not the
+    straight gait the axis models assume, or a walk that ended before the push's instant)."""
+
 
 _OTHER = {"left": "right", "right": "left"}
 
@@ -81,6 +87,12 @@ def push_states(
     CoM [m] (world). Raises :class:`sim.push.PushError` for a push outside the walk."""
     from sim.studies import PHASES
 
+    if params.turn_per_step != 0.0 or params.speed_profile is not None:
+        raise CaptureError(
+            "the capture bound needs a straight walk of constant gait (turn_per_step 0, no "
+            f"speed_profile), got turn_per_step {params.turn_per_step!r} and speed_profile "
+            f"{params.speed_profile!r}"
+        )
     sim = WalkSimulation(replace(params, stop=True))
     c = sim.controller
     hooks = {}
@@ -113,8 +125,10 @@ def push_states(
                 "swing": np.asarray(swing_xy) - origin,
             }
     if len(states) < len(hooks):
-        raise RuntimeError(
-            f"the walk without a push ended before the pushes of {sorted(set(hooks) - set(states))}"
+        rep = sim.report()
+        why = f"fell at {rep.fall_time:.3f} s ({rep.fall_cause})" if rep.fell else "ended"
+        raise CaptureError(
+            f"the walk without a push {why} before the pushes of {sorted(set(hooks) - set(states))}"
         )
     return states, c
 
@@ -130,7 +144,8 @@ def push_capture_bounds(
     """The capture bound [N s] of each (direction, phase) push of the push map (module
     docstring): pushes of ``duration`` [s] in step ``step`` (1-based) of ``params``' walk, at the
     :data:`sim.studies.PHASES` entries ``phases``; None for a diagonal direction. One walk
-    without a push (:func:`push_states`)."""
+    without a push (:func:`push_states`). Raises :class:`CaptureError` when the walk has no
+    bound."""
     states, c = push_states(params, phases, step, duration)
     limits = c.robot.stepping_limits if c.robot.stepping_limits is not None else SteppingLimits()
     axes = axis_models(c, limits)

@@ -15,7 +15,11 @@ name           walks (full; ``--quick``)                                    figu
                x mid x 200, 300, 400 N); feedback stepping off (``qp``)     when none fell); per
                and at 50 Hz (``qp+fb``): 192 walks (quick 12)               axis the smallest one
                                                                             as an impulse [N s] vs
-                                                                            issue 11's 30 / 25
+                                                                            issue 11's 30 / 25,
+                                                                            each next to its LIPM
+                                                                            capture bound
+                                                                            (:mod:`sim.capture`;
+                                                                            one unpushed walk)
 ``gait_grid``  QP, measured velocity policy, feedback stepping 50 Hz;       cells that walked all
                T {0.5, 0.6, 0.8, 1.0, 1.2, 1.5} s x r {0.1, 0.2, 0.3} x     steps / cells; the
                d_ss {0, 0.03, 0.06} m, 60 steps (quick: 3 cells, 10 steps)  failing cells with
@@ -340,13 +344,20 @@ class PushMapStudy:
 
     def summarize(self, rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         """The study's result from its walks' sweep rows (in :meth:`runs` order)."""
-        from sim.capture import push_capture_bounds
+        from sim.capture import CaptureError, push_capture_bounds
 
         walks = [_push_record(run, row) for run, row in zip(self.runs(), rows, strict=True)]
-        bounds = push_capture_bounds(self.params, self.directions, self.phases, self.step, self.duration)
+        bounds, why = None, None
+        try:
+            bounds = push_capture_bounds(
+                self.params, self.directions, self.phases, self.step, self.duration
+            )
+        except CaptureError as exc:  # reported on the row, not hidden
+            why = str(exc)
         summary = push_map_summary(
             walks, self.directions, self.phases, self.forces, self.duration, bounds=bounds
         )
+        summary["capture_bound_error"] = why
         return self._result(summary, walks)
 
     def _result(self, summary: dict[str, Any], walks: list[dict[str, Any]]) -> dict[str, Any]:
@@ -465,6 +476,8 @@ def push_map_line(summary: dict[str, Any], phases: Sequence[str]) -> dict[str, s
         detail += "; LIPM capture bound [N s] (ideal stepping in the robot's limits): " + ", ".join(
             bounds
         )
+    if summary.get("capture_bound_error"):
+        detail += f"; no LIPM capture bound: {summary['capture_bound_error']}"
     if summary.get("fall_causes"):
         by_cause = ", ".join(f"{k} {v}" for k, v in summary["fall_causes"].items())
         detail += f"; falls by cause: {by_cause}"

@@ -127,3 +127,16 @@ def test_walk_push_states_are_the_robots_at_the_push_window() -> None:
     b = push_capture_bounds(params, ("x", "x+y"), ("mid",))
     assert b["x+y"]["mid"] is None
     assert 10.0 < b["x"]["mid"] < 200.0
+
+
+def test_no_bound_for_a_turning_walk_and_the_row_says_why() -> None:
+    from sim.capture import CaptureError, push_capture_bounds
+    from sim.studies import push_map_line, push_map_summary
+    from sim.walk import walk_parameters
+
+    with pytest.raises(CaptureError, match="turn_per_step"):
+        push_capture_bounds(walk_parameters("legs", steps=3, turn_per_step=0.1), ("x",), ("mid",))
+    walks = [{"direction": "x", "phase": "mid", "force": 100.0, "fell": False, "applied": True}]
+    s = push_map_summary(walks, ("x",), ("mid",), (100.0,), 0.1)
+    s["capture_bound_error"] = "a made-up reason"
+    assert push_map_line(s, ("mid",))["detail"].endswith("; no LIPM capture bound: a made-up reason")

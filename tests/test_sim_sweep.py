@@ -332,4 +332,5 @@ def test_every_example_spec_validates() -> None:
         sizes[path.stem] = len(load_spec(path).runs())
     assert sizes["robustness"] >= 500 and sizes["push_map"] == 112
     assert sizes["push_map_feedback"] == 9 * 3 * 2 * 8 * 2 and sizes["terrain"] == 36
+    assert sizes["terrain_edges"] == 2 * 2 * 10
     assert min(sizes.values()) >= 1 and len(sizes) >= 9
