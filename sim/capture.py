@@ -20,7 +20,7 @@ Public API::
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -76,11 +76,15 @@ def _axis_sign(direction: str) -> tuple[int, int] | None:
     return {"x": (0, sign), "y": (1, sign)}.get(name)
 
 
+Phases = Sequence[str] | Mapping[str, tuple[str, float]]
+
+
 def push_states(
-    params: WalkParameters, phases: Sequence[str], step: int = 2, duration: float = 0.1
+    params: WalkParameters, phases: Phases, step: int = 2, duration: float = 0.1
 ) -> tuple[dict[str, dict[str, Any]], Any]:
     """The walk's state at the start of each push of ``phases`` (:data:`sim.studies.PHASES`
-    names) in step ``step`` (1-based), from one walk of ``params`` without a push, and its
+    names, or a mapping of labels to (support, fraction) as :class:`sim.push.Push` takes them)
+    in step ``step`` (1-based), from one walk of ``params`` without a push, and its
     controller. Each state: ``t`` [s], ``stance`` (the foot that stays), ``com`` and
     ``com_vel`` the reference CoM (x, y) relative to the stance sole [m], [m/s], ``swing``
     (x, y) of the foot that swings relative to it [m], and ``measured_com`` (x, y) the plant's
@@ -95,9 +99,9 @@ def push_states(
         )
     sim = WalkSimulation(replace(params, stop=True))
     c = sim.controller
+    windows = dict(phases) if isinstance(phases, Mapping) else {ph: PHASES[ph] for ph in phases}
     hooks = {}
-    for ph in phases:
-        support, fraction = PHASES[ph]
+    for ph, (support, fraction) in windows.items():
         hook = _PushHook(Push(0.0, "x", duration, step, fraction, support), sim.plant.base_id, 0)
         hooks[ph] = hook
         sim.episode.hooks.append(hook)
@@ -136,7 +140,7 @@ def push_states(
 def push_capture_bounds(
     params: WalkParameters,
     directions: Sequence[str],
-    phases: Sequence[str],
+    phases: Phases,
     step: int = 2,
     duration: float = 0.1,
     later_steps: int = 3,
@@ -155,7 +159,7 @@ def push_capture_bounds(
     for d in directions:
         out[d] = {}
         axis_sign = _axis_sign(d)
-        for ph in phases:
+        for ph in states:
             if axis_sign is None:
                 out[d][ph] = None
                 continue

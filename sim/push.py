@@ -654,8 +654,33 @@ def main(args: argparse.Namespace) -> int:
     one = single.run().summary()
     table = format_table([one])
     print(table)
+    one["capture_bound"], line = _capture_line(params, push)
+    print(line)
     _write(args.json, {**meta, "mode": "single", "table": table, "results": [one]})
     return 0 if one["survived"] else 1
+
+
+def _capture_line(params: WalkParameters, push: Push) -> tuple[float | None, str]:
+    """The push's LIPM capture bound [N s] (:mod:`sim.capture`; None for a diagonal or a walk
+    without one) and its report line."""
+    from sim.capture import CaptureError, push_capture_bounds
+
+    try:
+        got = push_capture_bounds(
+            params, (push.direction,), {"push": (push.support, push.phase)}, push.step, push.duration
+        )
+    except CaptureError as exc:
+        return None, f"LIPM capture bound: none ({exc})"
+    bound = got[push.direction]["push"]
+    if bound is None:
+        return None, "LIPM capture bound: none for a diagonal push (the bound is per axis)"
+    impulse = push.force * push.duration
+    if bound <= 0.0:
+        return bound, "LIPM capture bound of this push: 0 N s (not capturable even without it)"
+    return bound, (
+        f"LIPM capture bound of this push: {bound:.1f} N s (ideal stepping within the robot's "
+        f"stepping limits; this push {impulse:.1f} N s, {100.0 * impulse / bound:.0f} % of it)"
+    )
 
 
 _parse = number_arg

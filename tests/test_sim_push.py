@@ -188,6 +188,8 @@ def test_cli_single_push_json_and_bad_input(tmp_path: object) -> None:
     r = d["results"][0]
     assert r["survived"] and r["force_vector"] == [-40.0, 0.0, 0.0]
     assert r["impulse"] == pytest.approx(4.0) and r["steps_completed"] == 1
+    # the push's LIPM capture bound (sim.capture): a push the robot survived lies within it
+    assert r["capture_bound"] > r["impulse"]
     bad = tmp_path / "bad.json"  # type: ignore[operator]
     assert sim_main(["push", "--steps", "2", "--step", "5", "--json", str(bad)]) == 2
     assert sim_main(["push", "--force", "-3", "--json", str(bad)]) == 2
