@@ -20,6 +20,7 @@ Public API::
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from typing import Any
@@ -29,8 +30,9 @@ import pinocchio as pin
 
 from lipm_opt.capture import CaptureAxis, push_capture_bound
 from lipm_opt.feedback import SteppingLimits
-from sim.push import Push, _PushHook
+from sim.push import DIRECTIONS, Push, _PushHook
 from sim.walk import WalkParameters, WalkSimulation
+from wbc_qp.robot import SIDES
 from wbc_qp.walking import Phase
 
 __all__ = ["CaptureError", "axis_models", "push_capture_bounds", "push_states"]
@@ -41,7 +43,8 @@ class CaptureError(RuntimeError):
     straight gait the axis models assume, or a walk that ended before the push's instant)."""
 
 
-_OTHER = {"left": "right", "right": "left"}
+#: The other side of each side.
+_OTHER = dict(zip(SIDES, SIDES[::-1], strict=True))
 
 
 def axis_models(controller: Any, limits: SteppingLimits) -> tuple[CaptureAxis, CaptureAxis]:
@@ -53,12 +56,12 @@ def axis_models(controller: Any, limits: SteppingLimits) -> tuple[CaptureAxis, C
     advance = p.single_support_length + p.step_length
     width = controller.step_width
     x = CaptureAxis(
-        support={s: (feet[s].x_min, feet[s].x_max) for s in _OTHER},
-        reach={s: (-limits.step_backward, limits.step_forward) for s in _OTHER},
-        trailing={s: -advance for s in _OTHER},
+        support={s: (feet[s].x_min, feet[s].x_max) for s in SIDES},
+        reach={s: (-limits.step_backward, limits.step_forward) for s in SIDES},
+        trailing={s: -advance for s in SIDES},
     )
     y = CaptureAxis(
-        support={s: (feet[s].y_min, feet[s].y_max) for s in _OTHER},
+        support={s: (feet[s].y_min, feet[s].y_max) for s in SIDES},
         # the other foot of a right stance lies on +y, of a left stance on -y (no cross-over)
         reach={
             "right": (limits.min_width, limits.max_width),
@@ -70,10 +73,12 @@ def axis_models(controller: Any, limits: SteppingLimits) -> tuple[CaptureAxis, C
 
 
 def _axis_sign(direction: str) -> tuple[int, int] | None:
-    """(axis index, sign) of a push direction along an axis; None for a diagonal."""
-    sign = -1 if direction.startswith("-") else 1
-    name = direction.lstrip("-")
-    return {"x": (0, sign), "y": (1, sign)}.get(name)
+    """(axis index, sign) of a :data:`sim.push.DIRECTIONS` push along an axis; None for a
+    diagonal."""
+    vx, vy, _ = DIRECTIONS[direction]
+    if vx != 0.0 and vy != 0.0:
+        return None
+    return (0, int(math.copysign(1, vx))) if vx != 0.0 else (1, int(math.copysign(1, vy)))
 
 
 Phases = Sequence[str] | Mapping[str, tuple[str, float]]
@@ -112,7 +117,7 @@ def push_states(
             if ph in states or hook.t_push is None or t < hook.t_push - 1e-9:
                 continue
             pos, vel, _ = c.reference.com(t)
-            soles = {s: c._sole(i).translation[:2].copy() for i, s in enumerate(("left", "right"))}
+            soles = {s: c._sole(i).translation[:2].copy() for i, s in enumerate(SIDES)}
             if c.phase == Phase.DOUBLE:  # the next step: on the landed foot, lifting the other
                 stance = _OTHER[c.stance]
                 swing_xy = soles[c.stance]

@@ -445,7 +445,6 @@ def push_map_line(summary: dict[str, Any], phases: Sequence[str]) -> dict[str, s
     cell), ``target`` (met or not), ``detail`` (per direction the smallest fall [N] at each
     phase, ``>max`` when none fell; the falls by cause)."""
     fig, tgt = [], []
-    cells_by = {(c["direction"], c["phase"]): c for c in summary["cells"]}
     for axis, a in summary["axes"].items():
         where = f" ({a['cell']})" if a["cell"] else ""
         if a["cell"] and a.get("cell_bound") is not None:
@@ -458,7 +457,7 @@ def push_map_line(summary: dict[str, Any], phases: Sequence[str]) -> dict[str, s
                 low = f" (LIPM bound {a['bound_min']:.1f} at {a['bound_cell']})"
             tgt.append(f"{axis} > {a['target']:g} N s: {ok}{low}")
     top = max(summary["cells"][0]["forces"]) if summary["cells"] else 0.0
-    parts = []
+    parts, bounds = [], []
     for d in dict.fromkeys(c["direction"] for c in summary["cells"]):
         mine = {c["phase"]: c for c in summary["cells"] if c["direction"] == d}
         vals = [
@@ -466,12 +465,10 @@ def push_map_line(summary: dict[str, Any], phases: Sequence[str]) -> dict[str, s
             for p in phases
         ]
         parts.append(f"{_signed(d)} {'/'.join(vals)}")
+        caps = [mine[p]["capture_bound"] for p in phases]
+        if all(v is not None for v in caps):
+            bounds.append(f"{_signed(d)} {'/'.join(f'{v:.0f}' for v in caps)}")
     detail = f"smallest fall [N] at {'/'.join(phases)}: " + ", ".join(parts)
-    bounds = []
-    for d in dict.fromkeys(c["direction"] for c in summary["cells"]):
-        vals = [cells_by[d, p]["capture_bound"] for p in phases]
-        if all(v is not None for v in vals):
-            bounds.append(f"{_signed(d)} {'/'.join(f'{v:.0f}' for v in vals)}")
     if bounds:
         detail += "; LIPM capture bound [N s] (ideal stepping in the robot's limits): " + ", ".join(
             bounds
