@@ -212,3 +212,52 @@ def test_feedback_stepping_with_ground_adaptation_retargets_the_commanded_swing(
         (at_replans if n1 > n0 else others).append(float(np.linalg.norm(b - a)))
     assert at_replans and max(at_replans) <= max(others) + 1e-4
     assert max(others) < 2.5e-3  # about 2 m/s peak swing speed x 1 ms
+
+
+def tilted_walk(trigger: float | None):
+    """Talos, 4 steps, QP, 50 Hz, 250 N for 0.1 s in +x in the middle of the double support before
+    step 2 (``trigger`` None: the description's ``feedback_tilt_trigger``); at every replan check
+    of a single support, MuJoCo's stance sole tilt from the vertical [rad] and whether the check
+    replanned."""
+    kw = {} if trigger is None else {"feedback_tilt_trigger": trigger}
+    params = walk_parameters("talos", steps=4, feedback_rate=50.0, **kw)
+    ps = PushSimulation(params, Push(250.0, "x", 0.1, 2, 0.5, "double"))
+    ctrl, data = ps.walk.controller, ps.walk.plant.data
+    sites = dict(zip(("left", "right"), ps.walk.plant.sole_site.tolist(), strict=True))
+    checks: list[tuple[float, bool, bool]] = []
+    original = ctrl._replan
+
+    def spy(t, com, vcom):
+        n, k = ctrl.replans, ctrl.replan_checks
+        tilt = math.acos(min(1.0, float(data.site_xmat[sites[ctrl.stance]].reshape(3, 3)[2, 2])))
+        _, _, outside = ctrl._feedback_state(t, com, vcom, measured_position=False)
+        original(t, com, vcom)
+        if ctrl.replan_checks > k:
+            checks.append((tilt, outside, ctrl.replans > n))
+
+    ctrl._replan = spy
+    return ps.run(), ctrl, checks
+
+
+def test_a_tilting_stance_foot_replans_inside_the_dead_zone_and_talos_survives_the_push() -> None:
+    res, ctrl, checks = tilted_walk(None)
+    res_off, _, checks_off = tilted_walk(0.0)
+    lim = ctrl.params.feedback_tilt_trigger
+    assert 0.0 < lim < 0.1
+    # MuJoCo's outcome: without the trigger the push is a fall, with it Talos walks its 4 steps.
+    assert res_off.applied and not res_off.survived
+    assert res.applied and res.survived and res.report.steps_completed == 4
+    # Every check whose capture-point error lies inside the dead zone replanned exactly when
+    # MuJoCo's stance sole was tilted beyond the trigger (1e-4 rad: the two kinematics agree).
+    inside = [(tilt, replanned) for tilt, outside, replanned in checks if not outside]
+    assert any(replanned for _, replanned in inside)
+    for tilt, replanned in inside:
+        if abs(tilt - lim) > 1e-4:
+            assert replanned == (tilt > lim)
+    assert not any(replanned for _, outside, replanned in checks_off if not outside)
+
+
+def test_feedback_tilt_trigger_is_checked() -> None:
+    for bad in (-0.01, 0.6, float("nan"), True):
+        with pytest.raises(WalkParameterError, match="feedback_tilt_trigger"):
+            walk_parameters("legs", feedback_tilt_trigger=bad)

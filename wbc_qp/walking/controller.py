@@ -621,6 +621,8 @@ class WalkingController:
         reach = 1.0 - math.exp(-w * max(self.touchdown_time - t, 0.0))
         dx, dy = self._deadband[self.stance]
         dx, dy = dx * reach, dy * reach
+        if measured_position and self._stance_tilted():
+            dx = dy = 0.0
         ux, uy = rx + rvx / w, ry + rvy / w
         ex, ey = mx + mvx / w - ux, my + mvy / w - uy
         ex = math.copysign(max(abs(ex) - dx, 0.0), ex)
@@ -629,6 +631,19 @@ class WalkingController:
         if measured_position:
             return (mx, my), (w * (ux + ex - mx), w * (uy + ey - my)), outside
         return (rx, ry), (rvx + w * ex, rvy + w * ey), outside
+
+    def _stance_tilted(self) -> bool:
+        """Whether the stance sole is tilted from its held ground normal by more than
+        ``feedback_tilt_trigger`` [rad] (0: never): the foot rotates about an edge of its
+        support, the ankle has no reach left."""
+        lim = self.params.feedback_tilt_trigger
+        if lim <= 0.0:
+            return False
+        i = SIDES.index(self.stance)
+        zx, zy, zz = self._sole(i).rotation[:, 2].tolist()
+        normal = self._ground_normal[self.stance]
+        nx, ny, nz = (0.0, 0.0, 1.0) if normal is None else normal
+        return zx * nx + zy * ny + zz * nz < math.cos(lim)
 
     def _replan(self, t: float, com: np.ndarray, vcom: np.ndarray) -> None:
         """Feedback stepping: the rest of the current step replanned when the measured capture
@@ -647,7 +662,11 @@ class WalkingController:
         beyond the dead zone goes to the footholds. The replan starts from the measured CoM
         position with x_u at the reference's moved by that part (:meth:`_feedback_state`; not
         from the raw measured velocity, which would pass the measurement's ringing, amplified
-        by the step gain, to the landing). Beyond the thesis."""
+        by the step gain, to the landing). The dead zone assumes the ankle's full reach: while the
+        stance sole is tilted beyond ``feedback_tilt_trigger`` from its ground normal
+        (:meth:`_stance_tilted`; the foot rotates about an edge, its centre of pressure pinned
+        there) the ankle has none, and the whole error goes to the footholds. Beyond the
+        thesis."""
         assert self._replanner is not None
         self._next_replan += self._replan_every
         remaining = self.touchdown_time - t

@@ -10,6 +10,7 @@ come from the robot (:class:`~wbc_qp.walking.WalkingRobot`), not from here.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -57,10 +58,8 @@ class WalkingParameterError(ValueError):
 def check_number(
     name: str, value: float, low: float, high: float, unit: str = "", *, open_low: bool = False
 ) -> None:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        x = math.nan
+    # a number only: a string such as "0.5" would pass float() here and fail later in the walk
+    x = float(value) if isinstance(value, numbers.Real) else math.nan
     ok = math.isfinite(x) and (x > low if open_low else x >= low) and x <= high
     if not ok or isinstance(value, bool):
         lb = "(" if open_low else "["
@@ -138,7 +137,11 @@ class WalkingParameters:
         [0, 1]: a replan is made only when the measured capture point leaves the reference's by
         more than this fraction of the stance foot's half-length (x) / half-width (y) times
         1 - e^{-ωτ} (τ the remaining single support): the error the stabilizer's ankle strategy
-        can still absorb before touchdown (:meth:`WalkingController._replan`).
+        can still absorb before touchdown (:meth:`WalkingController._replan`);
+        ``feedback_tilt_trigger`` [rad] in [0, 0.5]: while the stance sole is tilted more than
+        this from its ground normal (it rotates about an edge: the ankle has no reach left) a
+        replan check ignores the dead zone, the whole capture-point error goes to the footholds
+        (0: never; a robot's description may set it).
     Speed commands (beyond the thesis, issue 11)
         ``speed_profile``: None, or (time [s], speed [m/s]) pairs (a
         :class:`lipm_opt.feedback.SpeedProfile` is accepted and stored as its pairs), linear in
@@ -196,6 +199,7 @@ class WalkingParameters:
     feedback_rate: float = 0.0
     feedback_free_time: bool = False
     feedback_deadband: float = 0.8
+    feedback_tilt_trigger: float = 0.0
     speed_profile: tuple[tuple[float, float], ...] | None = None
     speed_period_bounds: tuple[float, float] = (0.6, 1.5)
     base_state: str = "truth"
@@ -300,6 +304,7 @@ class WalkingParameters:
         check_number("touchdown_force", self.touchdown_force, 0.0, 1000.0, "N")
         check_number("feedback_rate", self.feedback_rate, 0.0, self.control_rate, "Hz")
         check_number("feedback_deadband", self.feedback_deadband, 0.0, 1.0)
+        check_number("feedback_tilt_trigger", self.feedback_tilt_trigger, 0.0, 0.5, "rad")
         if self.speed_profile is not None:
             self._check_speed_profile()
         if self.feedback_rate > 0.0 and (not self.replan or self.turn_per_step != 0.0):
