@@ -635,10 +635,14 @@ class WalkingController:
     def _stance_tilted(self) -> bool:
         """Whether the stance sole is tilted from its held ground normal by more than
         ``feedback_tilt_trigger`` [rad] (0: never): the foot rotates about an edge of its
-        support, the ankle has no reach left."""
+        support, the ankle has no reach left. With ``ground_adaptation`` only once the foot has
+        settled flat (:meth:`_settle_landed`): before that its held normal is not the ground's
+        (a sole landed across an edge of unknown ground is tilted, resting on that edge)."""
         lim = self.params.feedback_tilt_trigger
         if lim <= 0.0:
             return False
+        if self.params.ground_adaptation and not self._flat[self.stance]:
+            return False  # unknown ground, the foot not yet settled flat: no normal to judge by
         i = SIDES.index(self.stance)
         zx, zy, zz = self._sole(i).rotation[:, 2].tolist()
         normal = self._ground_normal[self.stance]
