@@ -141,7 +141,8 @@ class WalkingParameters:
         ``feedback_tilt_trigger`` [rad] in [0, 0.5]: while the stance sole is tilted more than
         this from its ground normal (it rotates about an edge: the ankle has no reach left) a
         replan check ignores the dead zone, the whole capture-point error goes to the footholds
-        (0: never; a robot's description may set it).
+        (0: never; a robot's description may set it; with ``ground_adaptation`` only once
+        the stance foot has settled flat, its held normal then the ground's).
     Speed commands (beyond the thesis, issue 11)
         ``speed_profile``: None, or (time [s], speed [m/s]) pairs (a
         :class:`lipm_opt.feedback.SpeedProfile` is accepted and stored as its pairs), linear in
