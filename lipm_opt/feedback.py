@@ -746,6 +746,7 @@ class Replanner:
         landing_yaw: float | None = None,
         free_time: bool = False,
         landing: object | None = None,
+        swing_height: float | None = None,
     ) -> FeedbackPlan:
         """Replan the current step at absolute time ``t`` [s] of its single support.
 
@@ -775,6 +776,9 @@ class Replanner:
             (x, y) [m] of a first landing that is already known (the swing foot touched down
             there): the first step is pinned to it, whatever the reach bounds, and the later
             steps take up the boundedness condition (the k >= 2 recoveries); fixed τ only.
+        swing_height:
+            Apex of the retargeted swing above ``landing_height`` [m] in [0, 10] (default the
+            gait's ``swing_height``; :func:`retarget_swing`).
         """
         lim = self.limits
         t = check_range("t", t, -1e9, 1e9, unit="s")
@@ -789,6 +793,8 @@ class Replanner:
         wvel = _floats("swing_vel", swing_vel, 3, MAX_VELOCITY, "m/s")
         wacc = _floats("swing_acc", swing_acc, 3, 1e4, "m/s^2")
         z1 = check_range("landing_height", landing_height, -10.0, 10.0, unit="m")
+        h = self.gait.swing_height if swing_height is None else swing_height
+        h = check_range("swing_height", h, 0.0, MAX_LENGTH, unit="m")
         yaw = _floats("swing_yaw", swing_yaw, 3, 1e4)
         y1 = yaw[0] if landing_yaw is None else check_finite("landing_yaw", landing_yaw)
         omega = self.omega
@@ -819,7 +825,7 @@ class Replanner:
             hi = max(hi, lo)
             tau, g, sx, sy, swing_ok = self._free_time(lo, hi, tau_nom, ctx)
         return self._build(t, tau, el, g, sx, sy, swing_ok, timing_ok, bool(free_time), ctx,
-                           (x, y, vx, vy), stance_side, wpos, wvel, wacc, z1, yaw, y1)  # fmt: skip
+                           (x, y, vx, vy), stance_side, wpos, wvel, wacc, z1, h, yaw, y1)  # fmt: skip
 
     def _batch_axis(
         self, b: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray, nominal: float
@@ -948,6 +954,7 @@ class Replanner:
         wvel: Sequence[float],
         wacc: Sequence[float],
         z1: float,
+        h: float,
         yaw: Sequence[float],
         y1: float,
     ) -> FeedbackPlan:
@@ -988,9 +995,7 @@ class Replanner:
         knots = t + np.concatenate([[0.0], np.cumsum(dur)])
         zmp = PiecewiseZmp._from_arrays(knots, np.ascontiguousarray(poly[:, :, 0, :]))
         com = BoundedCom(knots, np.concatenate([dur, [np.inf]]), poly, gains, omega)
-        swing = _retarget(
-            t, tau, elapsed, wpos, wvel, wacc, footholds[0], z1, gait.swing_height, yaw, y1
-        )
+        swing = _retarget(t, tau, elapsed, wpos, wvel, wacc, footholds[0], z1, h, yaw, y1)
         first = 0 if stance_side == "left" else 1
         sides = tuple(("left", "right")[(first + k) % 2] for k in range(n))
         return FeedbackPlan(

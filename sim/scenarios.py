@@ -24,7 +24,8 @@ CoM 8 cm higher, knees near straight, where the
 pseudo-inverse meets the singularity and the damped, joint-limited QP does not; ``turning`` at
 10°/step (beyond the thesis, its future work), 36 steps: a full circle (quick: 9 steps, 90°);
 ``unknown_ground`` over a 2 cm plate the planner does not know, with ground adaptation (landed
-feet keep their measured pose, the CoM height follows the support);
+feet keep their measured pose, the CoM height follows the support), the QP also with feedback
+stepping at 50 Hz (on Talos a footprint lands across the plate's far edge);
 ``zmp_push``: the QP with and without the soft LIPM-ZMP support constraint (thesis 6.2,
 ``zmp_constraint``) under one 200 N push toward -y (0.1 s, mid single support of step 3, on the
 right foot): without it the measured ZMP leaves the support and the walk falls in step 3, with it
@@ -188,7 +189,7 @@ _TABLE: tuple[tuple[str, str, str, int, int, dict[str, object], tuple[str, ...]]
         20,
         10,
         {"terrain": "plate:0.02@1.15+1.0", "ground_adaptation": True},
-        ("pinv", "qp"),
+        ("pinv", "qp", "qp+fb"),
     ),
     (
         "zmp_push",

@@ -178,6 +178,9 @@ def test_ground_adaptation_parameters_are_checked() -> None:
         WalkingParameters(touchdown_max_descent=0.5)
     with pytest.raises(WalkingParameterError, match=r"landing_xy_fraction .*\[0.5, 1\]"):
         WalkingParameters(landing_xy_fraction=0.2)
+    for bad in (0.0, 1.5, "0.4"):
+        with pytest.raises(WalkingParameterError, match=r"landing_cop_band .*\(0, 1\]"):
+            WalkingParameters(landing_cop_band=bad)  # type: ignore[arg-type]
 
 
 def test_ground_adaptation_settles_the_feet_onto_an_unknown_ramp() -> None:
@@ -221,12 +224,14 @@ def test_talos_crosses_an_unknown_step_up(feedback_rate: float, steps: int) -> N
     normal the controller holds for it (its compensator's aim) within 0.75° of MuJoCo's (the normal
     measured at the touchdown, held before, was 1-2.6° off on flat ground and Talos fell). With
     feedback stepping, 20 steps (its touchdown replans from the measured CoM position fell in
-    step 14)."""
+    step 14). With the default ``landing_cop_band`` 0.7: Talos' own 0.4, tuned at its default 0.2 m
+    advance, lets the CoP admittance tilt the held normal up to 1.1° off MuJoCo's here."""
     from sim.walk import WalkSimulation, walk_parameters
 
     text = "step:0.02@1.045"
     profile = parse_terrain(text)
     kw = {"steps": steps, "step_length": 0.25, "terrain": text, "feedback_rate": feedback_rate}
+    kw["landing_cop_band"] = 0.7
     sim = WalkSimulation(walk_parameters("talos", ground_adaptation=True, **kw))
     c = sim.controller
     settled = []  # (x, z, angle of the MuJoCo sole normal from the vertical, from the held one)
@@ -256,3 +261,67 @@ def test_talos_crosses_an_unknown_step_up(feedback_rate: float, steps: int) -> N
     soles = sim.plant.sole_positions()
     assert (soles[:, 0] > 1.045 + 0.11).all()
     assert soles[:, 2] == pytest.approx([0.02, 0.02], abs=1.5e-3)
+
+
+@pytest.mark.parametrize("robot", ["legs", "talos"])
+def test_feedback_stepping_swings_clear_an_unknown_ramp(robot: str) -> None:
+    """Feedback stepping with ground adaptation over an unknown 3° ramp up: each step's swing
+    plans to land at the stance sole's height with its apex ``swing_height`` above it (the steps
+    planned for feedback stepping started from a gait landing at z = 0 with the apex 5 cm above
+    z = 0, so the clearance shrank as the ramp rose; Talos' swings scuffed the ramp, touched down
+    ever earlier and stalled at its top). Against the terrain profile: in every swing on the ramp
+    MuJoCo's swing sole rises at least 0.8 ``swing_height`` above the ground under it."""
+    from sim.walk import WalkSimulation, walk_parameters
+
+    text = "ramp:3deg@1.15+1.0"
+    profile = parse_terrain(text)
+    params = walk_parameters(robot, steps=9, terrain=text, ground_adaptation=True, feedback_rate=50.0)
+    sim = WalkSimulation(params)
+    c = sim.controller
+    clearance: dict[int, tuple[float, float]] = {}  # step: (start x, largest sole height above ground)
+    while sim.step():
+        if not c.phase.single_support:
+            continue
+        i = 1 if c.stance == "left" else 0  # the swing foot
+        x, _, z = sim.plant.sole_positions()[i].tolist()
+        x0, best = clearance.get(c.step_index, (x, -1.0))
+        clearance[c.step_index] = (x0, max(best, z - profile.height(x)))
+    report = sim.report()
+    assert not report.fell and report.steps_completed == 9
+    on_ramp = [h for x0, h in clearance.values() if 1.15 < x0 < 2.15]
+    assert len(on_ramp) >= 3
+    assert min(on_ramp) >= 0.8 * params.swing_height
+
+
+def test_talos_walks_unknown_ramps_up_and_down_without_feedback() -> None:
+    """Talos (QP, no feedback stepping) at its default 0.2 m foot advance, 20 steps over an
+    unknown 3° ramp up, 0.5 m level, and 3° down (issue 11's ramps). Planned at the stance
+    height, its swings fell in step 15 on the way down; planned low (the swing lands on the lower
+    of the start level and the stance height, its apex above the higher), it walks. Against the
+    terrain profile: at the end of every double support the new stance sole's MuJoCo height and
+    pitch are the ground's under it (1.5 mm, 0.75°) wherever its footprint lies on one plane."""
+    from sim.walk import WalkSimulation, walk_parameters
+
+    text, kinks = "ramp:3deg@1.15+1.0,ramp:-3deg@2.65+1.0", (1.15, 2.15, 2.65, 3.65)
+    profile = parse_terrain(text)
+    sim = WalkSimulation(walk_parameters("talos", steps=20, terrain=text, ground_adaptation=True))
+    c = sim.controller
+    half = 0.5 * (c.robot.feet["left"].x_max - c.robot.feet["left"].x_min)
+    settled = []  # (x, z, pitch [deg], ground pitch [deg]) of the new stance sole at each DS end
+    last = c.phase
+    while sim.step():
+        if last.double_support_of_step and c.phase != last:
+            i = 0 if c.stance == "left" else 1
+            x, _, z = sim.plant.sole_positions()[i].tolist()
+            rot = sim.data.site_xmat[sim.plant.sole_site[i]].reshape(3, 3)
+            slope = (profile.height(x + 0.01) - profile.height(x - 0.01)) / 0.02
+            pitch = math.degrees(math.atan2(-rot[2, 0], rot[2, 2]))
+            settled.append((x, z, pitch, -math.degrees(math.atan(slope))))
+        last = c.phase
+    report = sim.report()
+    assert not report.fell and report.stopped and report.steps_completed == 20
+    plane = [s for s in settled if all(abs(s[0] - k) > half + 0.01 for k in kinks)]
+    assert sum(abs(s[3]) > 2.9 for s in plane) >= 4  # soles on both ramps
+    for x, z, pitch, ground in plane:
+        assert z == pytest.approx(profile.height(x), abs=1.5e-3)
+        assert pitch == pytest.approx(ground, abs=0.75)

@@ -450,16 +450,25 @@ class WalkingController:
         i_st = SIDES.index(self.stance)
         stance_xy = self._sole(i_st).translation[:2].copy()
         swing_xyz = self._sole(1 - i_st).translation.copy()
-        land_z = 0.0
+        land_z, swing_h = 0.0, p.swing_height
+        stance_z = float(self._sole(i_st).translation[2])
         if p.ground_adaptation:
-            land_z = float(self._sole(i_st).translation[2])  # level continuation of the stance
+            # Unknown ground: plan low, detect high. The swing plans to land on the lower of
+            # the level the walk started on and the stance sole's height, with its apex
+            # swing_height above the higher of the stance sole and its own start: a ground
+            # higher than planned is met early and taken by force, a lower one is not hovered
+            # over at the stance height (a foot held flat there over a step-down's edge tipped
+            # Talos over its toe).
+            land_z = min(stance_z, self.sole_z_home)
+            swing_h = max(stance_z, float(swing_xyz[2])) - land_z + p.swing_height
             self._gaits = (
-                replace(self.walk_gait, landing_height=land_z),
-                replace(self.stop_gait, landing_height=land_z),
+                replace(self.walk_gait, landing_height=land_z, swing_height=swing_h),
+                replace(self.stop_gait, landing_height=land_z, swing_height=swing_h),
             )
-        #: Landing height of this step's swing [m] (0: level ground; ground adaptation: the
-        #: stance sole's measured height), also for the feedback replans' retargeted swings.
-        self._land_z = land_z
+        #: Planned landing height [m] and apex above it [m] of this step's swing (level ground:
+        #: 0 and ``swing_height``; ground adaptation: see above), also for the feedback replans'
+        #: retargeted swings.
+        self._land_z, self._swing_h = land_z, swing_h
         if p.ground_adaptation and not self.turning:
             # the swing foot turns from its tilt to the stance foot's held one once that rested
             # flat (the ground ahead is unknown: its best guess is the ground under the stance
@@ -470,7 +479,7 @@ class WalkingController:
                 r1 = getattr(self.targets, f"{self.stance}_foot_rotation").copy()
                 self._swing_tilt = (r0, pin.log3(r0.T @ r1))
         if p.ground_adaptation and p.constant_height:
-            z_to = self.z_walk + (land_z - self.sole_z_home)
+            z_to = self.z_walk + (stance_z - self.sole_z_home)
             self._z_ramp = (self.z_ref, z_to, t, p.swing_duration)
         else:
             self.z_ref = self.z_walk if p.constant_height else float(com[2])
@@ -517,6 +526,8 @@ class WalkingController:
                     # policy); the measurement enters through the capture point's error outside
                     # the ankle's dead zone, by the replan of this same tick (see _replan).
                     gait = self._nominal_gait
+                    if p.ground_adaptation:  # (the walking gait's swing, above)
+                        gait = replace(gait, landing_height=land_z, swing_height=swing_h)
                 plan = plan_step(gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t)
             if not p.replan:
                 self.master_plan = plan
@@ -692,6 +703,7 @@ class WalkingController:
             t, pos, vel, self.reference.zmp(t)[0], self._stance_zmp, self.stance, remaining,
             t - self.step_t0, sp[0], sv[0], sa[0],
             free_time=self.params.feedback_free_time, landing_height=self._land_z,
+            swing_height=self._swing_h,
         )  # fmt: skip
         self.replans += 1
         if not plan.feasible:
@@ -811,8 +823,9 @@ class WalkingController:
           on its heel or toe above the sole plane): its held height is lowered at
           ``touchdown_descent_speed``, at most ``touchdown_max_descent`` below its touchdown,
           and held at its measured height once it bears load again.
-        * Loaded, centre of pressure near an edge (beyond 70 % of the sole's half-length or
-          half-width: the foot rests on that edge): a CoP admittance tilts the held rotation,
+        * Loaded, centre of pressure near an edge (beyond ``landing_cop_band``, 70 % by default,
+          of the sole's half-length or half-width: the foot rests on that edge): a CoP
+          admittance tilts the held rotation,
           ``landing_cop_rate`` [rad/(m s)] times the CoP's distance beyond that band.
         * Loaded (normal force at least ``touchdown_force``), CoP inside that band: the foot
           rests flat on the ground (a sole touching it along an edge only has its CoP on that
@@ -840,8 +853,9 @@ class WalkingController:
         r = self.robot.feet[side]
         cx, cy = 0.5 * (r.x_max + r.x_min), 0.5 * (r.y_max + r.y_min)
         hx, hy = 0.5 * (r.x_max - r.x_min), 0.5 * (r.y_max - r.y_min)
-        ex = max(abs(lx - cx) - 0.7 * hx, 0.0) * math.copysign(1.0, lx - cx)
-        ey = max(abs(ly - cy) - 0.7 * hy, 0.0) * math.copysign(1.0, ly - cy)
+        band = p.landing_cop_band
+        ex = max(abs(lx - cx) - band * hx, 0.0) * math.copysign(1.0, lx - cx)
+        ey = max(abs(ly - cy) - band * hy, 0.0) * math.copysign(1.0, ly - cy)
         k = p.landing_cop_rate
         name = "left_foot_rotation" if side == "left" else "right_foot_rotation"
         if ex == 0.0 and ey == 0.0:

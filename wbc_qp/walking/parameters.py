@@ -154,21 +154,27 @@ class WalkingParameters:
         period of the steps commanded to stand (|v| < 0.02 m/s).
     Unknown ground (beyond the thesis, issue 11)
         ``ground_adaptation``: the walk does not assume level ground at z = 0. A landed foot's
-        measured pose (height and tilt) becomes its reference; each swing plans to land at the
-        stance foot's height (level continuation, the ground ahead being unknown) and, when no
-        contact has come at the planned touchdown, keeps lowering the foot at
+        measured pose (height and tilt) becomes its reference; each swing plans low and detects
+        high: it plans to land on the lower of the level the walk started on and the stance
+        foot's height, with its apex ``swing_height`` above the higher of the stance foot and its
+        own start (a higher ground is met early and taken by force; planned at the stance
+        height, a foot came down flat on a step-down's upper level across its edge and tipped
+        over its toe) and, when no contact has come at the planned touchdown, keeps lowering the
+        foot at
         ``touchdown_descent_speed`` [m/s] for up to ``touchdown_max_descent`` [m] until the sensed
         normal force exceeds ``touchdown_force``; the CoM height reference follows the stance
         foot's height (smoothly over the single support); the swing foot reaches its landing xy
         at ``landing_xy_fraction`` of the swing, in [0.5, 1], and comes down vertically (a step
         up is met above the landing point, not at its edge). In the double support the landed
         foot's held tilt follows its centre of pressure while that sits near an edge of the sole
-        (``landing_cop_rate`` [rad/(m s)], 0 off: the foot settles flat onto a slope), a landed
+        (``landing_cop_rate`` [rad/(m s)], 0 off: the foot settles flat onto a slope; "near": beyond
+        ``landing_cop_band`` times the sole's half-length or half-width from its centre, in
+        (0, 1], default 0.7: a smaller band catches a sole resting on a step's edge sooner), a landed
         foot that bears no load is lowered further, and once loaded (``touchdown_force``) with
         its CoP inside that band (resting flat) its measured height and tilt become the hold; the
         stance-ankle compensator aims the sole at the settled tilt instead of the vertical.
         With ``feedback_rate`` > 0 the replans retarget the swing from its commanded state (on
-        that faster xy clock) to a landing at the stance foot's height.
+        that faster xy clock) to the same landing height and apex.
         Off: the thesis' level ground.
     Base state
         ``base_state`` ``"truth"`` (the plant's base pose and velocity, as a simulator gives them)
@@ -238,6 +244,7 @@ class WalkingParameters:
     touchdown_max_descent: float = 0.05
     landing_xy_fraction: float = 0.8
     landing_cop_rate: float = 20.0
+    landing_cop_band: float = 0.7
     settle_time: float = 0.3
     start_duration: float = 1.0
     start_transfer: float = 0.3
@@ -328,6 +335,7 @@ class WalkingParameters:
         check_number("touchdown_max_descent", self.touchdown_max_descent, 0.0, 0.2, "m")
         check_number("landing_xy_fraction", self.landing_xy_fraction, 0.5, 1.0)
         check_number("landing_cop_rate", self.landing_cop_rate, 0.0, 200.0, "rad/(m s)")
+        check_number("landing_cop_band", self.landing_cop_band, 0.0, 1.0, open_low=True)
         check_number("settle_time", self.settle_time, 0.0, 10.0, "s")
         check_number("start_duration", self.start_duration, 0.2, 10.0, "s")
         check_number("start_transfer", self.start_transfer, 0.0, self.start_duration, "s", open_low=True)
