@@ -452,3 +452,30 @@ def test_random_states_give_finite_plans_within_the_bounds():
                 check_bounds(plan, LIMITS, state, side_sign=-1.0 if side == "left" else 1.0)
             else:  # the swing box missed the reachable steps (reported): the reach still holds
                 assert np.all(np.abs(plan.steps[:, 0] - 0.1) <= 0.3 + 1e-12)  # [-0.2, 0.4] m
+
+
+def test_replan_swing_height_sets_the_retargeted_apex():
+    """``swing_height`` of a replan: early in the swing the retargeted swing rises to
+    ``landing_height`` + ``swing_height`` (sampled), the gait's by default; the plan's CoM and
+    footholds do not depend on it; a bad value names the parameter."""
+    state = mid_state(0.1, dv=(0.05, 0.0))
+    rp = Replanner(GAIT, LIMITS)
+    apexes = {}
+    plans = {}
+    for h in (None, 0.02, 0.12):
+        kw = {} if h is None else {"swing_height": h}
+        plan = rp.replan(**state, landing_height=0.03, **kw)
+        sw = plan.swing_trajectory
+        ts = np.linspace(plan.t0, plan.touchdown, 4001)
+        apexes[h] = float(sw.evaluate(ts)[0][:, 2].max())
+        plans[h] = plan
+    assert apexes[None] == pytest.approx(0.03 + GAIT.swing_height, abs=1e-6)
+    assert apexes[0.02] == pytest.approx(0.05, abs=1e-6)
+    assert apexes[0.12] == pytest.approx(0.15, abs=1e-6)
+    ts = np.linspace(state["t"], state["t"] + 2.0, 9)
+    for h in (0.02, 0.12):
+        np.testing.assert_allclose(plans[h].footholds, plans[None].footholds, atol=1e-14)
+        np.testing.assert_allclose(plans[h].com(ts)[0], plans[None].com(ts)[0], atol=1e-14)
+    for bad in (-0.01, math.nan):
+        with pytest.raises(InvalidParameterError, match="swing_height"):
+            rp.replan(**state, swing_height=bad)
