@@ -181,6 +181,9 @@ def test_ground_adaptation_parameters_are_checked() -> None:
     for bad in (0.0, 1.5, "0.4"):
         with pytest.raises(WalkingParameterError, match=r"landing_cop_band .*\(0, 1\]"):
             WalkingParameters(landing_cop_band=bad)  # type: ignore[arg-type]
+    for bad in (0.0, 0.6, "0.1"):
+        with pytest.raises(WalkingParameterError, match=r"ground_slope_limit .*\(0, 0.5\] rad"):
+            WalkingParameters(ground_slope_limit=bad)  # type: ignore[arg-type]
 
 
 def test_ground_adaptation_settles_the_feet_onto_an_unknown_ramp() -> None:
@@ -325,3 +328,40 @@ def test_talos_walks_unknown_ramps_up_and_down_without_feedback() -> None:
     for x, z, pitch, ground in plane:
         assert z == pytest.approx(profile.height(x), abs=1.5e-3)
         assert pitch == pytest.approx(ground, abs=0.75)
+
+
+def test_a_foot_settled_across_an_edge_is_not_taken_for_a_slope() -> None:
+    """The legs over an unknown 2 cm plate whose far edge a footprint lands across: that foot
+    settles bridging the edge and the floor, tilted beyond ``ground_slope_limit``, and the next
+    swing keeps its own tilt instead of taking that one as the ground ahead (it did, landed 6°
+    toe-down on the floor, and the walk fell in step 8). 20 steps; against the terrain profile,
+    every sole settled with its whole footprint on one level rests flat at that level's height
+    (MuJoCo: 1.5 mm, 0.75°), and some settled foot was tilted beyond the limit."""
+    from sim.walk import WalkSimulation, walk_parameters
+
+    text, edges = "plate:0.02@1.0", (1.0, 1.5)
+    profile = parse_terrain(text)
+    sim = WalkSimulation(walk_parameters("legs", steps=20, terrain=text, ground_adaptation=True))
+    c = sim.controller
+    feet = c.robot.feet["left"]
+    settled = []  # (x, z, tilt [deg]) of the new stance sole at the end of each double support
+    last = c.phase
+    while sim.step():
+        if last.double_support_of_step and c.phase != last:
+            i = 0 if c.stance == "left" else 1
+            x, _, z = sim.plant.sole_positions()[i].tolist()
+            n = sim.data.site_xmat[sim.plant.sole_site[i]].reshape(3, 3)[2, 2]
+            settled.append((x, z, math.degrees(math.acos(min(float(n), 1.0)))))
+        last = c.phase
+    report = sim.report()
+    assert not report.fell and report.stopped and report.steps_completed == 20
+    limit = math.degrees(c.params.ground_slope_limit)
+    assert any(tilt > limit for _, _, tilt in settled)  # a foot bridged an edge
+    whole = [
+        s for s in settled if all(s[0] + feet.x_min > e + 0.01 or s[0] + feet.x_max < e - 0.01
+                                  for e in edges)
+    ]  # fmt: skip
+    assert len(whole) >= 15
+    for x, z, tilt in whole:
+        assert z == pytest.approx(profile.height(x), abs=1.5e-3)
+        assert tilt < 0.75

@@ -172,7 +172,12 @@ class WalkingParameters:
         (0, 1], default 0.7: a smaller band catches a sole resting on a step's edge sooner), a landed
         foot that bears no load is lowered further, and once loaded (``touchdown_force``) with
         its CoP inside that band (resting flat) its measured height and tilt become the hold; the
-        stance-ankle compensator aims the sole at the settled tilt instead of the vertical.
+        stance-ankle compensator aims the sole at the settled tilt instead of the vertical. Each
+        swing turns the foot to the stance foot's settled tilt (the guess of the ground ahead)
+        unless that is tilted beyond ``ground_slope_limit`` [rad] from the vertical, in (0, 0.5],
+        default 0.1: such a foot rests across an edge (its heel on a plate, its toe on the floor),
+        not on a slope (taken as the ground ahead, the legs' next swing off a 2 cm plate landed
+        6° toe-down on the floor and the walk fell in step 8).
         With ``feedback_rate`` > 0 the replans retarget the swing from its commanded state (on
         that faster xy clock) to the same landing height and apex.
         Off: the thesis' level ground.
@@ -245,6 +250,7 @@ class WalkingParameters:
     landing_xy_fraction: float = 0.8
     landing_cop_rate: float = 20.0
     landing_cop_band: float = 0.7
+    ground_slope_limit: float = 0.1
     settle_time: float = 0.3
     start_duration: float = 1.0
     start_transfer: float = 0.3
@@ -336,6 +342,7 @@ class WalkingParameters:
         check_number("landing_xy_fraction", self.landing_xy_fraction, 0.5, 1.0)
         check_number("landing_cop_rate", self.landing_cop_rate, 0.0, 200.0, "rad/(m s)")
         check_number("landing_cop_band", self.landing_cop_band, 0.0, 1.0, open_low=True)
+        check_number("ground_slope_limit", self.ground_slope_limit, 0.0, 0.5, "rad", open_low=True)
         check_number("settle_time", self.settle_time, 0.0, 10.0, "s")
         check_number("start_duration", self.start_duration, 0.2, 10.0, "s")
         check_number("start_transfer", self.start_transfer, 0.0, self.start_duration, "s", open_low=True)
