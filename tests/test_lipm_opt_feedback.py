@@ -456,8 +456,9 @@ def test_random_states_give_finite_plans_within_the_bounds():
 
 def test_replan_swing_height_sets_the_retargeted_apex():
     """``swing_height`` of a replan: early in the swing the retargeted swing rises to
-    ``landing_height`` + ``swing_height`` (sampled), the gait's by default; the plan's CoM and
-    footholds do not depend on it; a bad value names the parameter."""
+    ``landing_height`` + ``swing_height`` (sampled), the gait's by default; the plan with the
+    tallest apex still integrates (2.9) under its own ZMP (solve_ivp) from the measured state and
+    meets the boundedness condition (2.16) by quadrature; a bad value names the parameter."""
     state = mid_state(0.1, dv=(0.05, 0.0))
     rp = Replanner(GAIT, LIMITS)
     apexes = {}
@@ -472,10 +473,13 @@ def test_replan_swing_height_sets_the_retargeted_apex():
     assert apexes[None] == pytest.approx(0.03 + GAIT.swing_height, abs=1e-6)
     assert apexes[0.02] == pytest.approx(0.05, abs=1e-6)
     assert apexes[0.12] == pytest.approx(0.15, abs=1e-6)
-    ts = np.linspace(state["t"], state["t"] + 2.0, 9)
-    for h in (0.02, 0.12):
-        np.testing.assert_allclose(plans[h].footholds, plans[None].footholds, atol=1e-14)
-        np.testing.assert_allclose(plans[h].com(ts)[0], plans[None].com(ts)[0], atol=1e-14)
+    tall = plans[0.12]
+    assert tall.feasible
+    omega = GAIT.omega
+    y0 = np.concatenate([np.asarray(state["com_pos"], float), np.asarray(state["com_vel"], float)])
+    ode(tall, omega, y0, tall.t0 + 1.5, atol=1e-8)
+    for d in range(2):
+        assert quad_xu(tall, omega, d) == pytest.approx(y0[d] + y0[2 + d] / omega, abs=1e-9)
     for bad in (-0.01, math.nan):
         with pytest.raises(InvalidParameterError, match="swing_height"):
             rp.replan(**state, swing_height=bad)

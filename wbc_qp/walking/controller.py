@@ -448,10 +448,10 @@ class WalkingController:
         self.step_index += 1
         k = self.step_index
         i_st = SIDES.index(self.stance)
-        stance_xy = self._sole(i_st).translation[:2].copy()
+        stance_sole = self._sole(i_st).translation
+        stance_xy, stance_z = stance_sole[:2].copy(), float(stance_sole[2])
         swing_xyz = self._sole(1 - i_st).translation.copy()
         land_z, swing_h = 0.0, p.swing_height
-        stance_z = float(self._sole(i_st).translation[2])
         if p.ground_adaptation:
             # Unknown ground: plan low, detect high. The swing plans to land on the lower of
             # the level the walk started on and the stance sole's height, with its apex
@@ -461,14 +461,12 @@ class WalkingController:
             # Talos over its toe).
             land_z = min(stance_z, self.sole_z_home)
             swing_h = max(stance_z, float(swing_xyz[2])) - land_z + p.swing_height
-            self._gaits = (
-                replace(self.walk_gait, landing_height=land_z, swing_height=swing_h),
-                replace(self.stop_gait, landing_height=land_z, swing_height=swing_h),
-            )
         #: Planned landing height [m] and apex above it [m] of this step's swing (level ground:
         #: 0 and ``swing_height``; ground adaptation: see above), also for the feedback replans'
         #: retargeted swings.
         self._land_z, self._swing_h = land_z, swing_h
+        if p.ground_adaptation:
+            self._gaits = (self._landing_gait(self.walk_gait), self._landing_gait(self.stop_gait))
         if p.ground_adaptation and not self.turning:
             # the swing foot turns from its tilt to the stance foot's held one once that rested
             # flat on a slope within ground_slope_limit (the ground ahead is unknown: its best
@@ -517,7 +515,7 @@ class WalkingController:
             if self.speed_profile is not None:
                 speed_cmd, gait = self._speed_gait(t, com, vcom, stance_xy)
                 if p.ground_adaptation:
-                    gait = replace(gait, landing_height=land_z)
+                    gait = self._landing_gait(gait)
             if not p.replan:
                 gait = GaitParameters(**{**_gait_kwargs(gait), "n_preview": max(p.steps, 1)})
             if self.turning:
@@ -529,7 +527,7 @@ class WalkingController:
                     # the ankle's dead zone, by the replan of this same tick (see _replan).
                     gait = self._nominal_gait
                     if p.ground_adaptation:  # (the walking gait's swing, above)
-                        gait = replace(gait, landing_height=land_z, swing_height=swing_h)
+                        gait = self._landing_gait(gait)
                 plan = plan_step(gait, com[:2], vcom[:2], stance_xy, self.stance, swing_xyz, t)
             if not p.replan:
                 self.master_plan = plan
@@ -541,7 +539,7 @@ class WalkingController:
             self.reference = plan
             landing = plan.footholds[k]
             self.swing = quintic_swing(
-                swing_xyz, landing, t, p.swing_duration, p.swing_height, landing_height=land_z,
+                swing_xyz, landing, t, p.swing_duration, swing_h, landing_height=land_z,
                 cruise=self.walk_gait.cruise_for(swing_xyz, landing, p.swing_duration),
             )  # fmt: skip
             self.phase = Phase.SINGLE
@@ -585,6 +583,11 @@ class WalkingController:
             record["heading"] = self.heading[self.stance]
             record["landing_yaw"] = self.heading[_other(self.stance)]
         self.step_records.append(record)
+
+    def _landing_gait(self, gait: GaitParameters) -> GaitParameters:
+        """``gait`` with this step's planned landing height and swing apex (:meth:`_begin_step`;
+        ground adaptation)."""
+        return replace(gait, landing_height=self._land_z, swing_height=self._swing_h)
 
     def _speed_gait(
         self, t: float, com: np.ndarray, vcom: np.ndarray, stance_xy: np.ndarray
