@@ -212,7 +212,9 @@ def gait_grid_summary(walks: Sequence[dict[str, Any]]) -> dict[str, Any]:
     limit and its fraction of the control ticks). A failing cell's ``fall_step`` is the step it
     fell in (``steps_completed + 1``; ``steps + 1``: in the final stop), None when it did not
     fall (then its cause is ``"incomplete"``); its ``effort_joint`` / ``effort_fraction`` are
-    those of the walk.
+    those of the walk. ``walked_landing_error`` is the walked cell with the largest
+    ``landing_error_max`` [m] (the touchdown placement's distance from the swing's target), None
+    without one.
     """
     failing = []
     for w in walks:
@@ -232,11 +234,23 @@ def gait_grid_summary(walks: Sequence[dict[str, Any]]) -> dict[str, Any]:
                 "effort_fraction": w.get("effort_saturation_max") or 0.0,
             }
         )
+    # the walked cell whose swings landed farthest from their targets (a swing that overshoots
+    # and the step after it made up for it: a walk that completes, but limps)
+    landed = [w for w in walks if w["survived"] and w.get("landing_error_max") is not None]
+    worst = max(landed, key=lambda w: w["landing_error_max"], default=None)
     return {
         "cells": len(walks),
         "walked": len(walks) - len(failing),
         "steps": sorted({w["steps_requested"] for w in walks}),
         "failing": failing,
+        "walked_landing_error": None
+        if worst is None
+        else {
+            "period": worst["period"],
+            "double_support_ratio": worst["double_support_ratio"],
+            "single_support_length": worst["single_support_length"],
+            "landing_error_max": worst["landing_error_max"],
+        },
     }
 
 
@@ -274,6 +288,7 @@ def _gait_record(row: dict[str, Any]) -> dict[str, Any]:
         "steady_speed": o.get("steady_speed"),
         "effort_saturation_joint": o.get("effort_saturation_joint"),
         "effort_saturation_max": o.get("effort_saturation_max"),
+        "landing_error_max": o.get("landing_error_max"),
     }
 
 
@@ -503,6 +518,13 @@ def gait_grid_line(summary: dict[str, Any]) -> dict[str, str]:
         )
     more = f" +{len(fails) - FIRST_FAILURES} more" if len(fails) > FIRST_FAILURES else ""
     detail = ("failing: " + "; ".join(shown) + more) if fails else "no failing cell"
+    worst = summary.get("walked_landing_error")
+    if worst is not None:
+        detail += (
+            f"; walked cells' largest landing error {1e3 * worst['landing_error_max']:.0f} mm "
+            f"(T {worst['period']:g} r {worst['double_support_ratio']:g} "
+            f"d_ss {worst['single_support_length']:g})"
+        )
     return {"figure": figure, "target": "all cells (issue 11: 60 steps)", "detail": detail}
 
 

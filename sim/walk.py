@@ -292,6 +292,9 @@ class WalkReport:
                 else []
             ),
             f"  swing RMS error      {f('swing_rms', mm)} mm",
+            f"  landing error        max {f('landing_error_max', mm, '.1f')} mm, RMS "
+            f"{f('landing_error_rms', mm, '.1f')} mm (touchdown placement vs the swing's target, "
+            f"{m.get('landing_steps', 0)} steps)",
             *(
                 [
                     f"  base estimate        error max {f('base_error_max', mm)} mm, final "
@@ -368,6 +371,25 @@ def _jsonable(x: Any) -> Any:
         v = float(x)
         return v if math.isfinite(v) else None
     return x
+
+
+def landing_errors(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """Horizontal distance [m] between each step's touchdown placement (the controller's sole at
+    touchdown) and where its swing was sent then (the planned or last replanned landing): the
+    largest, the RMS and the number of steps that touched down. A swing that lags its reference
+    and overshoots, or touches down early, shows here (NaN with no touchdown)."""
+    errs = [
+        math.dist(r["landing"], r["landing_target"])
+        for r in records
+        if r.get("landing") is not None and r.get("landing_target") is not None
+    ]
+    if not errs:
+        return {"landing_error_max": math.nan, "landing_error_rms": math.nan, "landing_steps": 0}
+    return {
+        "landing_error_max": max(errs),
+        "landing_error_rms": math.sqrt(sum(e * e for e in errs) / len(errs)),
+        "landing_steps": len(errs),
+    }
 
 
 # --------------------------------------------------------------------------------- simulation
@@ -529,6 +551,7 @@ class WalkSimulation(PlantViews):
         metrics["replans_infeasible"] = int(ctrl.replans_infeasible)
         metrics["touchdown_replans"] = int(ctrl.touchdown_replans)
         metrics["touchdown_replans_infeasible"] = int(ctrl.touchdown_replans_infeasible)
+        metrics.update(landing_errors(ctrl.step_records))
         sat = plant.effort_saturation()
         metrics["effort_saturation"] = sat
         top = max(sat, key=sat.__getitem__) if sat else None

@@ -218,6 +218,21 @@ def test_gait_grid_summary_of_a_hand_built_grid() -> None:
     assert gait_grid_line(s)["detail"] == (
         "failing: T 0.5 r 0.3 d_ss 0 (step 7, base_height; right_hip_pitch at its effort limit 38 %)"
     )
+    assert s["walked_landing_error"] is None  # no walked cell
+    # the walked cell whose swings landed farthest from their targets (failing cells left out)
+    limp = [
+        {**cell(0.5, 0.1, 0.03, 20, None), "landing_error_max": 0.1053},
+        {**cell(1.0, 0.1, 0.0, 20, None), "landing_error_max": 0.0009},
+        {**cell(0.5, 0.2, 0.0, 3, "base_height"), "landing_error_max": 0.3},
+        cell(1.2, 0.2, 0.0, 20, None),  # a walk without the metric
+    ]
+    s = gait_grid_summary(limp)
+    assert s["walked_landing_error"] == {"period": 0.5, "double_support_ratio": 0.1,
+                                         "single_support_length": 0.03,
+                                         "landing_error_max": 0.1053}  # fmt: skip
+    assert gait_grid_line(s)["detail"].endswith(
+        "; walked cells' largest landing error 105 mm (T 0.5 r 0.1 d_ss 0.03)"
+    )
 
 
 def test_study_rows_table_and_bad_input() -> None:

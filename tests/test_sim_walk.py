@@ -312,3 +312,43 @@ def test_load_offset_single_support_balances_the_base() -> None:
     jf = cfg.frame_jacobian(cfg.sole_frame["left"])
     f = np.linalg.solve(jf[:, :6].T, gp[:6])
     assert np.allclose(tau, gp[6:] - jf[:, 6:].T @ f, atol=1e-8)
+
+
+@pytest.mark.parametrize(
+    ("gait", "bounds"),
+    [
+        ({}, (0.0, 0.005)),  # the default gait lands where it was sent, to millimetres
+        # a fast gait at the drives' limit: the swing lags its reference, then overshoots it
+        (
+            {"period": 0.5, "double_support_ratio": 0.1, "single_support_length": 0.03,
+             "velocity_policy": "measured", "feedback_rate": 50.0},
+            (0.05, 0.2),
+        ),
+    ],
+)  # fmt: skip
+def test_landing_error_is_where_mujoco_put_the_foot(gait: dict[str, object], bounds: tuple) -> None:
+    """The report's landing error: at every touchdown, MuJoCo's sole site of the landed foot
+    against the target its swing had then; the largest and the RMS match the report's to 2 mm
+    (the controller's kinematics at the touchdown tick), and the figure tells a walk that lands
+    where it steps from one whose swings overshoot."""
+    sim = WalkSimulation(WalkParameters(steps=6, controller="qp", **FAST, **gait))
+    c, m, d = sim.controller, sim.model, sim.data
+    sites = {
+        s: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{s}_sole_site") for s in ("left", "right")
+    }
+    errs = []
+    phase = c.phase
+    while sim.step():
+        if phase.single_support and c.phase.double_support_of_step:
+            landed = "left" if c.stance == "right" else "right"
+            foot = d.site_xpos[sites[landed]][:2]
+            errs.append(math.dist(foot, c.swing.landing[:2]))
+        phase = c.phase
+    rep = sim.report()
+    assert not rep.fell
+    m_ = rep.metrics
+    assert m_["landing_steps"] == len(errs) == 7  # six steps and the stop
+    assert m_["landing_error_max"] == pytest.approx(max(errs), abs=2e-3)
+    assert m_["landing_error_rms"] == pytest.approx(math.sqrt(np.mean(np.square(errs))), abs=2e-3)
+    lo, hi = bounds
+    assert lo <= m_["landing_error_max"] <= hi
