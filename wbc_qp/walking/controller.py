@@ -786,7 +786,7 @@ class WalkingController:
         self._flat[_other(self.stance)] = False
         rec = self.step_records[-1]
         rec["landing"] = self._feet_hold[_other(self.stance)][:2].tolist()
-        #: where the swing was sent at touchdown (its planned or last replanned landing) [m]
+        # where the swing was sent at touchdown (its planned or last replanned landing) [m]
         rec["landing_target"] = [float(v) for v in self.swing.landing[:2]]
         rec["touchdown"] = t - self.step_t0
         if self._replanner is not None and self.phase == Phase.SINGLE and not self.turning:
