@@ -451,7 +451,10 @@ class WalkingController:
         stance_sole = self._sole(i_st).translation
         stance_xy, stance_z = stance_sole[:2].copy(), float(stance_sole[2])
         swing_xyz = self._sole(1 - i_st).translation.copy()
-        land_z, swing_h = 0.0, p.swing_height
+        #: Planned landing height [m] and apex above it [m] of this step's swing (level ground:
+        #: 0 and ``swing_height``; ground adaptation: below), also for the feedback replans'
+        #: retargeted swings.
+        self._land_z, self._swing_h = 0.0, p.swing_height
         if p.ground_adaptation:
             # Unknown ground: plan low, detect high. The swing plans to land on the lower of
             # the level the walk started on and the stance sole's height, with its apex
@@ -459,14 +462,10 @@ class WalkingController:
             # higher than planned is met early and taken by force, a lower one is not hovered
             # over at the stance height (a foot held flat there over a step-down's edge tipped
             # Talos over its toe).
-            land_z = min(stance_z, self.sole_z_home)
-            swing_h = max(stance_z, float(swing_xyz[2])) - land_z + p.swing_height
-        #: Planned landing height [m] and apex above it [m] of this step's swing (level ground:
-        #: 0 and ``swing_height``; ground adaptation: see above), also for the feedback replans'
-        #: retargeted swings.
-        self._land_z, self._swing_h = land_z, swing_h
-        if p.ground_adaptation:
+            self._land_z = min(stance_z, self.sole_z_home)
+            self._swing_h = max(stance_z, float(swing_xyz[2])) - self._land_z + p.swing_height
             self._gaits = (self._landing_gait(self.walk_gait), self._landing_gait(self.stop_gait))
+        land_z, swing_h = self._land_z, self._swing_h
         if p.ground_adaptation and not self.turning:
             # the swing foot turns from its tilt to the stance foot's held one once that rested
             # flat on a slope within ground_slope_limit (the ground ahead is unknown: its best
