@@ -352,3 +352,26 @@ def test_landing_error_is_where_mujoco_put_the_foot(gait: dict[str, object], bou
     assert m_["landing_error_rms"] == pytest.approx(math.sqrt(np.mean(np.square(errs))), abs=2e-3)
     lo, hi = bounds
     assert lo <= m_["landing_error_max"] <= hi
+
+
+def test_landing_error_without_a_touchdown_is_missing_not_zero() -> None:
+    """A walk that ends before its first touchdown (no steps, no stop step) has no landing
+    error: the report counts 0 steps, prints "n/a" and writes JSON null, not 0 mm. Reference:
+    MuJoCo's sole sites, which never move more than 2 mm (no foot left the ground)."""
+    sim = WalkSimulation(WalkParameters(steps=0, stop=False, controller="qp", **FAST))
+    m, d = sim.model, sim.data
+    sites = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{s}_sole_site") for s in ("left", "right")]
+    start = np.array([d.site_xpos[i][:2] for i in sites])
+    moved = 0.0
+    while sim.step():
+        now = np.array([d.site_xpos[i][:2] for i in sites])
+        moved = max(moved, float(np.max(np.linalg.norm(now - start, axis=1))))
+    rep = sim.report()
+    assert not rep.fell and moved < 2e-3
+    assert rep.metrics["landing_steps"] == 0
+    assert math.isnan(rep.metrics["landing_error_max"]) and math.isnan(rep.metrics["landing_error_rms"])
+    out = json.loads(json.dumps(rep.summary()))
+    assert out["landing_steps"] == 0
+    assert out["landing_error_max"] is None and out["landing_error_rms"] is None
+    assert "landing error        max n/a mm, RMS n/a mm" in rep.format()
+    assert "(touchdown placement vs the swing's target, 0 steps)" in rep.format()

@@ -470,13 +470,13 @@ class WalkingController:
             # the swing foot turns from its tilt to the stance foot's held one once that rested
             # flat on a slope within ground_slope_limit (the ground ahead is unknown: its best
             # guess is the ground under the stance foot, as for the height)
-            swing_name = _other(self.stance)
-            r0 = getattr(self.targets, f"{swing_name}_foot_rotation").copy()
-            r1 = getattr(self.targets, f"{self.stance}_foot_rotation").copy()
             # (a stance foot left on an edge, or settled across one beyond the slope limit,
-            # keeps the swing's tilt)
-            if self._flat[self.stance] and r1[2, 2] >= math.cos(p.ground_slope_limit):
-                self._swing_tilt = (r0, pin.log3(r0.T @ r1))
+            # keeps the swing's tilt; the rotations are read only when the tilt is used)
+            if self._flat[self.stance]:
+                r1 = getattr(self.targets, f"{self.stance}_foot_rotation")
+                if r1[2, 2] >= math.cos(p.ground_slope_limit):
+                    r0 = getattr(self.targets, f"{_other(self.stance)}_foot_rotation").copy()
+                    self._swing_tilt = (r0, pin.log3(r0.T @ r1))
         if p.ground_adaptation and p.constant_height:
             z_to = self.z_walk + (stance_z - self.sole_z_home)
             self._z_ramp = (self.z_ref, z_to, t, p.swing_duration)
