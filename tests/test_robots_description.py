@@ -228,6 +228,40 @@ def test_bad_simulation_settings_are_named(key: str, value: Any, message: str) -
         simulation_settings(bad)
 
 
+def test_an_edited_model_file_is_read_again_and_each_load_has_its_own_model(
+    tmp_path: Path, legs_data: dict[str, Any]
+) -> None:
+    """The parsed model file is cached by its modification time and size (wbc_qp.robot): a
+    description loaded after the file was edited has the edited model, every load gets its own
+    copy. Reference: MuJoCo's body masses of each version of the file."""
+    xml = tmp_path / "mybot.xml"
+    xml.write_text(LEGS_XML.read_text())
+    data = copy.deepcopy(legs_data)
+    data["model"] = "mybot.xml"
+    toml = write_toml(tmp_path / "mybot.toml", data)
+
+    def total_mass(desc: Any) -> float:
+        model = desc.build_pinocchio()
+        return float(pin.computeTotalMass(model))
+
+    first = load_description(toml)
+    mass_0 = float(mujoco.MjModel.from_xml_path(str(xml)).body_mass.sum())
+    assert total_mass(first) == pytest.approx(mass_0, abs=1e-9)
+    # the base body 37 kg -> 40.25 kg (the file's size changes too)
+    xml.write_text(LEGS_XML.read_text().replace('mass="37"', 'mass="40.25"', 1))
+    second = load_description(toml)
+    mass_1 = float(mujoco.MjModel.from_xml_path(str(xml)).body_mass.sum())
+    assert mass_1 == pytest.approx(mass_0 + 3.25, abs=1e-9)
+    assert total_mass(second) == pytest.approx(mass_1, abs=1e-9)
+    assert total_mass(first) == pytest.approx(mass_0, abs=1e-9)  # the first load kept its model
+    # two loads of one version do not share a model: a change to one leaves the other
+    third = load_description(toml)
+    model_2, model_3 = second._full_model, third._full_model
+    assert model_2 is not model_3
+    model_2.inertias[1].mass = 1.0
+    assert total_mass(third) == pytest.approx(mass_1, abs=1e-9)
+
+
 def test_bad_files_are_named(tmp_path: Path) -> None:
     with pytest.raises(RobotDescriptionError, match="path: no robot description file"):
         load_description(tmp_path / "nope.toml")

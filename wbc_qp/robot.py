@@ -23,7 +23,7 @@ import sys
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -120,31 +120,44 @@ def _package_root(name: str, rel: str, key: str, source: str) -> Path:
             pkg_dir = Path(next(iter(spec.submodule_search_locations)))
             return pkg_dir.parent
     try:
-        dist = importlib.metadata.distribution(name)
+        root = _distribution_share_root(name, rel)
     except importlib.metadata.PackageNotFoundError:
         raise ModelPackageMissingError(
             f"{source}: {key}: package {name!r} is not installed (needed for 'package://{name}/"
             f"{rel}'; install it with pip)",
             name,
         ) from None
+    if root is None:
+        raise RobotDescriptionError(
+            f"{source}: {key}: the installed distribution {name!r} has no file share/{name}/{rel}"
+        )
+    return root
+
+
+@lru_cache(maxsize=32)
+def _distribution_share_root(name: str, rel: str) -> Path | None:
+    """The directory holding ``NAME/REL`` under the data directory ``share`` of the installed
+    distribution ``name``, or None when it has no such file; raises
+    ``importlib.metadata.PackageNotFoundError`` (not cached) when it is not installed.
+
+    Cached: listing a distribution's files (example-robot-data: thousands of meshes) took 80 ms
+    per description load, 19 s of the 64 s that building the example sweep specs' 1987 runs
+    took."""
+    dist = importlib.metadata.distribution(name)
     suffix = f"share/{name}/{rel}"
     for file in dist.files or ():
-        posix = file.as_posix()
-        if posix.endswith(suffix):
+        if file.as_posix().endswith(suffix):
             located = Path(str(dist.locate_file(file)))
             return Path(str(located)[: -len(f"{name}/{rel}")])
-    raise RobotDescriptionError(
-        f"{source}: {key}: the installed distribution {name!r} has no file share/{name}/{rel}"
-    )
+    return None
 
 
 def _load_full_model(path: Path, source: str) -> pin.Model:
-    """The model file in Pinocchio with a free-flyer root (MJCF: its free joint; URDF: added)."""
+    """The model file in Pinocchio with a free-flyer root (MJCF: its free joint; URDF: added);
+    a new copy per call, parsed once per file version (:func:`_parsed_model`)."""
     try:
-        if path.suffix.lower() == ".xml":
-            model = pin.buildModelFromMJCF(str(path))
-        else:
-            model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+        st = path.stat()
+        model = _parsed_model(str(path.resolve()), st.st_mtime_ns, st.st_size).copy()
     except Exception as exc:  # Pinocchio raises plain exceptions for unreadable files
         raise RobotDescriptionError(f"{source}: model: Pinocchio cannot read {path}: {exc}") from exc
     if model.njoints < 2 or model.joints[1].shortname() != "JointModelFreeFlyer":
@@ -153,6 +166,18 @@ def _load_full_model(path: Path, source: str) -> pin.Model:
             f"base body; URDF: a root link, the free flyer is added)"
         )
     return model
+
+
+@lru_cache(maxsize=8)
+def _parsed_model(path: str, mtime_ns: int, size: int) -> pin.Model:
+    """Pinocchio's parse of the model file ``path`` (an absolute path), cached by the file's
+    modification time and size so that an edited file is read again (callers copy it).
+    Every description load parsed its model twice, 5 ms each for the bundled legs: 20 s of the
+    64 s that building the example sweep specs' 1987 runs took."""
+    del mtime_ns, size  # (the cache key only)
+    if path.lower().endswith(".xml"):
+        return pin.buildModelFromMJCF(path)
+    return pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())
 
 
 # ------------------------------------------------------------------------------------ types
