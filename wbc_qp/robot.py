@@ -140,9 +140,8 @@ def _distribution_share_root(name: str, rel: str) -> Path | None:
     distribution ``name``, or None when it has no such file; raises
     ``importlib.metadata.PackageNotFoundError`` (not cached) when it is not installed.
 
-    Cached: listing a distribution's files (example-robot-data: thousands of meshes) took 80 ms
-    per description load, 19 s of the 64 s that building the example sweep specs' 1987 runs
-    took."""
+    Cached: listing a data distribution's files (thousands of mesh files) costs tens of ms, and
+    a sweep loads its robot's description once per run."""
     dist = importlib.metadata.distribution(name)
     suffix = f"share/{name}/{rel}"
     for file in dist.files or ():
@@ -171,9 +170,9 @@ def _load_full_model(path: Path, source: str) -> pin.Model:
 @lru_cache(maxsize=8)
 def _parsed_model(path: str, mtime_ns: int, size: int) -> pin.Model:
     """Pinocchio's parse of the model file ``path`` (an absolute path), cached by the file's
-    modification time and size so that an edited file is read again (callers copy it).
-    Every description load parsed its model twice, 5 ms each for the bundled legs: 20 s of the
-    64 s that building the example sweep specs' 1987 runs took."""
+    modification time and size so that an edited file is read again (callers copy it). A
+    description load reads its model twice (the defaults, then the validation) and a sweep loads
+    the description once per run."""
     del mtime_ns, size  # (the cache key only)
     if path.lower().endswith(".xml"):
         return pin.buildModelFromMJCF(path)
