@@ -153,6 +153,9 @@ def _feedback_rows(calls: int, rng: np.random.Generator) -> dict[str, dict[str, 
             "target_us": 1000.0,
         },
         "feedback 2-step lateral recovery, fixed time, n=3": _time(lambda i: rp.replan(*lateral), calls),
+        "feedback stop-step replan (landing and resting ZMP), fixed time": _time(
+            lambda i: rp.replan_stop(*states[i % n_in], current_landing=(0.3, -0.1)), calls
+        ),
         "feedback mid-step replan, free time (51-point scan), n=3": _time(
             lambda i: rp.replan(*states[i % n_in], free_time=True), max(calls // 20, 50), warmup=3
         ),

@@ -89,12 +89,14 @@ from .zmp import PiecewiseZmp, SymbolicPieces, case2_pieces
 
 __all__ = [
     "FeedbackPlan",
+    "MidStopFunctions",
     "Replanner",
     "RetargetedSwing",
     "SpeedProfile",
     "SpeedStep",
     "SteppingLimits",
     "midstep_functions",
+    "midstop_functions",
     "period_for_speed",
     "retarget_swing",
 ]
@@ -103,6 +105,9 @@ _RHO = 100.0  # L1 penalty on the boundedness violation (step-length units) in t
 _N_GRID = 24  # first τ scan of the free-time solve
 _N_ZOOM = 9  # points of each zoomed scan over the two cells around the best point so far
 _N_LEVELS = 3  # zoomed scans: the final spacing is the first one / 4³
+#: The stop step's resting ZMP stays in the band [b, 1 - b] of the way from the stance foot to
+#: the landing, per axis (:meth:`Replanner.replan_stop`): off the feet's centre lines.
+_REST_BAND = 0.25
 
 
 # ----------------------------------------------------------------------------------- the limits
@@ -324,6 +329,40 @@ def midstep_functions(n_steps: int) -> MidStepFunctions:
     return MidStepFunctions(
         n, BufferedFunction(maps), BufferedFunction(gain), BufferedFunction(grid), BufferedFunction(zoom)
     )
+
+
+@dataclass(frozen=True)
+class MidStopFunctions:
+    """Cached CasADi map of the mid-step stop layout (:meth:`Replanner.replan_stop`)."""
+
+    maps: BufferedFunction
+    """(τ, T_tr, ω) -> (durations (2,), M (3 * 14, 5), g (4,)): the closed-form CoM data of
+    :class:`lipm_opt.com.BoundedCom` = M (x_s(t), θ) and x_u*(t) = g · θ, θ = (z(t), p_0, d_ss,
+    p_f) with p_f the final (resting) ZMP."""
+
+
+@functools.lru_cache(maxsize=1)
+def midstop_functions() -> MidStopFunctions:
+    """Symbolic mid-step map of the stop step (:func:`lipm_opt.plan_stop`'s layout from an instant
+    of its single support), built once: the ZMP linear from z(t) to p_0 + d_ss over the remaining
+    τ, then the transfer (T_tr, zero final slope) to the final ZMP p_f, held there."""
+    tau, t_tr, omega = (ca.SX.sym(s) for s in ("tau", "T_tr", "omega"))
+    theta = ca.SX.sym("theta", 4)  # z(t), p0, d_ss, p_f
+    xs0 = ca.SX.sym("xs0")
+    pieces = case2_pieces([tau], [t_tr], theta[0], [theta[1] + theta[2]], [theta[3]])
+    g = ca.densify(ca.jacobian(xu_star(pieces, omega), theta))
+    data = _com_data(pieces, omega, xs0)
+    maps = ca.Function(
+        "midstop_maps",
+        [tau, t_tr, omega],
+        [
+            ca.vertcat(*pieces.durations),
+            ca.densify(ca.jacobian(data, ca.vertcat(xs0, theta))),
+            g,
+        ],
+        {"cse": True},
+    )
+    return MidStopFunctions(BufferedFunction(maps))
 
 
 # ---------------------------------------------------------------------------- the retargeted swing
@@ -617,6 +656,47 @@ def _solve_axis(
     return _AxisSolution(x, float(b @ x - c), False, n)
 
 
+def _state_inputs(
+    t: float,
+    com_pos: object,
+    com_vel: object,
+    zmp: object,
+    stance_zmp: object,
+    stance_side: str,
+    remaining: float,
+    elapsed: float,
+) -> tuple[float, tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...],
+           float, float, float]:  # fmt: skip
+    """The validated CoM state, ZMPs, side sign and times of a replan (:meth:`Replanner.replan`)."""
+    return (
+        check_range("t", t, -1e9, 1e9, unit="s"),
+        _floats("com_pos", com_pos, 2, MAX_POSITION, "m"),
+        _floats("com_vel", com_vel, 2, MAX_VELOCITY, "m/s"),
+        _floats("zmp", zmp, 2, MAX_POSITION, "m"),
+        _floats("stance_zmp", stance_zmp, 2, MAX_POSITION, "m"),
+        float(check_side("stance_side", stance_side)),
+        check_range("remaining", remaining, 1e-3, PERIOD_RANGE[1], unit="s"),
+        check_range("elapsed", elapsed, 0.0, PERIOD_RANGE[1], unit="s"),
+    )
+
+
+def _trajectories(
+    t: float, dur: np.ndarray, jm: np.ndarray, inputs: np.ndarray, omega: float, footholds: np.ndarray
+) -> tuple[PiecewiseZmp, BoundedCom]:
+    """The reference ZMP and bounded CoM from the CasADi map ``jm`` of (x_s(t), θ) (rows of
+    ``inputs``, one column per axis) to the closed-form CoM data of :func:`_com_data`."""
+    m1 = dur.size + 1
+    data = jm.reshape(inputs.shape[0], 14 * m1).T @ inputs
+    if not np.isfinite(data).all() or not np.isfinite(footholds).all():
+        raise PlanningError(f"the feedback plan is not finite (footholds {footholds.tolist()} m)")
+    rows_poly = 12 * m1
+    poly = data[:rows_poly].reshape(m1, 4, 3, 2)
+    gains = data[rows_poly:].reshape(m1, 2, 2)
+    knots = t + np.concatenate([[0.0], np.cumsum(dur)])
+    zmp = PiecewiseZmp._from_arrays(knots, np.ascontiguousarray(poly[:, :, 0, :]))
+    return zmp, BoundedCom(knots, np.concatenate([dur, [np.inf]]), poly, gains, omega)
+
+
 class Replanner:
     """Continuous replanning of the current step (module docstring).
 
@@ -781,22 +861,12 @@ class Replanner:
             gait's ``swing_height``; :func:`retarget_swing`).
         """
         lim = self.limits
-        t = check_range("t", t, -1e9, 1e9, unit="s")
-        x, y = _floats("com_pos", com_pos, 2, MAX_POSITION, "m")
-        vx, vy = _floats("com_vel", com_vel, 2, MAX_VELOCITY, "m/s")
-        zx, zy = _floats("zmp", zmp, 2, MAX_POSITION, "m")
-        p0x, p0y = _floats("stance_zmp", stance_zmp, 2, MAX_POSITION, "m")
-        sign = float(check_side("stance_side", stance_side))
-        tau_nom = check_range("remaining", remaining, 1e-3, PERIOD_RANGE[1], unit="s")
-        el = check_range("elapsed", elapsed, 0.0, PERIOD_RANGE[1], unit="s")
-        wpos = _floats("swing_pos", swing_pos, 3, MAX_POSITION, "m")
-        wvel = _floats("swing_vel", swing_vel, 3, MAX_VELOCITY, "m/s")
-        wacc = _floats("swing_acc", swing_acc, 3, 1e4, "m/s^2")
-        z1 = check_range("landing_height", landing_height, -10.0, 10.0, unit="m")
-        h = self.gait.swing_height if swing_height is None else swing_height
-        h = check_range("swing_height", h, 0.0, MAX_LENGTH, unit="m")
-        yaw = _floats("swing_yaw", swing_yaw, 3, 1e4)
-        y1 = yaw[0] if landing_yaw is None else check_finite("landing_yaw", landing_yaw)
+        t, (x, y), (vx, vy), (zx, zy), (p0x, p0y), sign, tau_nom, el = _state_inputs(
+            t, com_pos, com_vel, zmp, stance_zmp, stance_side, remaining, elapsed
+        )
+        wpos, wvel, wacc, z1, h, yaw, y1 = self._swing_inputs(
+            swing_pos, swing_vel, swing_acc, landing_height, swing_height, swing_yaw, landing_yaw
+        )
         omega = self.omega
         tx, ty = x + vx / omega, y + vy / omega
         pin_ = None
@@ -826,6 +896,172 @@ class Replanner:
             tau, g, sx, sy, swing_ok = self._free_time(lo, hi, tau_nom, ctx)
         return self._build(t, tau, el, g, sx, sy, swing_ok, timing_ok, bool(free_time), ctx,
                            (x, y, vx, vy), stance_side, wpos, wvel, wacc, z1, h, yaw, y1)  # fmt: skip
+
+    def _swing_inputs(
+        self,
+        swing_pos: object,
+        swing_vel: object,
+        swing_acc: object,
+        landing_height: float,
+        swing_height: float | None,
+        swing_yaw: object,
+        landing_yaw: float | None,
+    ) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...], float, float,
+               tuple[float, ...], float]:  # fmt: skip
+        """The validated swing state, landing height, apex and yaws of a replan."""
+        wpos = _floats("swing_pos", swing_pos, 3, MAX_POSITION, "m")
+        wvel = _floats("swing_vel", swing_vel, 3, MAX_VELOCITY, "m/s")
+        wacc = _floats("swing_acc", swing_acc, 3, 1e4, "m/s^2")
+        z1 = check_range("landing_height", landing_height, -10.0, 10.0, unit="m")
+        h = self.gait.swing_height if swing_height is None else swing_height
+        h = check_range("swing_height", h, 0.0, MAX_LENGTH, unit="m")
+        yaw = _floats("swing_yaw", swing_yaw, 3, 1e4)
+        y1 = yaw[0] if landing_yaw is None else check_finite("landing_yaw", landing_yaw)
+        return wpos, wvel, wacc, z1, h, yaw, y1
+
+    def replan_stop(
+        self,
+        t: float,
+        com_pos: object,
+        com_vel: object,
+        zmp: object,
+        stance_zmp: object,
+        stance_side: str,
+        remaining: float,
+        elapsed: float,
+        swing_pos: object,
+        swing_vel: object = (0.0, 0.0, 0.0),
+        swing_acc: object = (0.0, 0.0, 0.0),
+        *,
+        stance_foot: object | None = None,
+        landing_height: float = 0.0,
+        swing_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        landing_yaw: float | None = None,
+        landing: object | None = None,
+        current_landing: object | None = None,
+        swing_height: float | None = None,
+    ) -> FeedbackPlan:
+        """Replan the stop step (:func:`lipm_opt.plan_stop`) at absolute time ``t`` [s] of its
+        single support: the landing L and the ZMP p_f over which the CoM comes to rest.
+
+        The layout is plan_stop's from the instant t (:func:`midstop_functions`): the ZMP linear
+        from the current reference ZMP z(t) to p_0 + d_ss over the remaining τ, then the transfer
+        (``gait.stop_transfer_time``, default rT) to p_f, held. The boundedness condition (2.16)
+        x_u*(t) = x_c(t) + ẋ_c(t)/ω is affine in p_f per axis, x_u*(t) = g_z z(t) + g_p p_0 +
+        g_d d_ss + g_f p_f, so the p_f that brings the CoM to rest is one division. As in
+        plan_stop the CoM comes to rest between the feet: per axis, the resting ZMP p_f lies in
+        the band [b, 1 - b] (b = 1/4) of the way from the stance foot F to the landing L. The
+        landing is the ``current_landing`` (the swing's target) when p_f falls in its band, else
+        the nearest L whose band holds p_f (without ``current_landing``: L = 2 p_f - F, the CoM
+        midway, plan_stop's rule), so that a capture-point error moves the landing by 4/3 of
+        its share of p_f at most, not by twice it. L is then kept within the limits (forward /
+        backward reach, width in [min_width, max_width] toward the swing side: no cross-over)
+        and the swing-speed box |L - w(t)| <= v_sw τ (the reach wins where they miss each other,
+        ``swing_ok`` False). A p_f that the band of the bounded L cannot hold (e.g. a lateral push
+        toward the stance leg beyond what the minimum width allows) makes the plan infeasible
+        with its violation reported, p_f at the band's edge, and its reference CoM the bounded
+        one (as in :meth:`replan`). The remaining time is fixed (the stop step keeps its
+        touchdown time). Beyond the thesis, which plans the stop step once.
+
+        Arguments as in :meth:`replan`; ``stance_foot`` (x, y) F [m] defaults to ``stance_zmp``;
+        ``current_landing`` (x, y) [m] is the swing's current target; ``landing`` (x, y) [m] pins L
+        where the foot touched down (the transfer and the rest are replanned on it).
+        ``footholds`` is L (1, 2); the plan's ZMP ends at p_f (``plan.zmp(plan.end)``).
+        """
+        lim, gait, omega = self.limits, self.gait, self.omega
+        t, (x, y), (vx, vy), (zx, zy), (p0x, p0y), sign, tau, el = _state_inputs(
+            t, com_pos, com_vel, zmp, stance_zmp, stance_side, remaining, elapsed
+        )
+        wpos, wvel, wacc, z1, h, yaw, y1 = self._swing_inputs(
+            swing_pos, swing_vel, swing_acc, landing_height, swing_height, swing_yaw, landing_yaw
+        )
+        fx, fy = (p0x, p0y) if stance_foot is None else _floats(
+            "stance_foot", stance_foot, 2, MAX_POSITION, "m"
+        )  # fmt: skip
+        t_tr = (
+            gait.double_support_ratio * gait.period
+            if gait.stop_transfer_time is None
+            else gait.stop_transfer_time
+        )
+        fn = midstop_functions().maps
+        fn.inputs[0][0] = tau
+        fn.inputs[1][0] = t_tr
+        fn.inputs[2][0] = omega
+        dur, jm, g = (o.copy() for o in fn())
+        gz, gp, gd, gf = g.reshape(-1).tolist()
+        ds = (gait.single_support_length, sign * gait.lateral_single_support_length)
+        target = (x + vx / omega, y + vy / omega)
+        foot = (fx, fy)
+        # the resting ZMP that meets (2.16) exactly, per axis
+        need = [
+            (target[i] - gz * z - gp * p - gd * d) / gf
+            for i, (z, p, d) in enumerate(((zx, p0x, ds[0]), (zy, p0y, ds[1])))
+        ]
+        reach = lim.max_swing_speed * tau
+        # the swing side is sign (2.33's first lateral shift): L_y = p_0,y + sign w, w the width
+        widths = sorted((p0y + sign * lim.min_width, p0y + sign * lim.max_width))
+        boxes = ((p0x - lim.step_backward, p0x + lim.step_forward), tuple(widths))
+        swing_ok = True
+        b = _REST_BAND
+        if landing is not None:
+            land = list(_floats("landing", landing, 2, MAX_POSITION, "m"))
+        else:
+            if current_landing is None:  # plan_stop's rule: the CoM rests midway
+                land = [2.0 * need[0] - foot[0], 2.0 * need[1] - foot[1]]
+            else:
+                land = list(_floats("current_landing", current_landing, 2, MAX_POSITION, "m"))
+            for i in range(2):
+                # the step s = L - F nearest to the current one with the need in the band
+                # [b s, (1 - b) s] between the feet
+                u = need[i] - foot[i]
+                s_lo, s_hi = sorted((u / (1.0 - b), u / b))
+                step = min(max(land[i] - foot[i], s_lo), s_hi)
+                lo, hi = boxes[i]
+                slo, shi = max(lo, wpos[i] - reach), min(hi, wpos[i] + reach)
+                if slo > shi:  # the swing box misses the reachable steps: the reach wins
+                    swing_ok = False
+                    slo = shi = hi if wpos[i] + reach > hi else lo
+                land[i] = min(max(foot[i] + step, slo), shi)
+        # the resting ZMP in the band between the feet nearest to the need
+        rest = [0.0, 0.0]
+        for i in range(2):
+            s_i = land[i] - foot[i]
+            a_i, b_i = sorted((b * s_i, (1.0 - b) * s_i))
+            rest[i] = foot[i] + min(max(need[i] - foot[i], a_i), b_i)
+        violation = np.array([gf * (rest[0] - need[0]), gf * (rest[1] - need[1])])
+        scale = 1e-12 * (1.0 + abs(target[0]) + abs(target[1]))
+        feasible = bool(np.all(np.abs(violation) <= scale))
+        tgt = np.array(target)
+        vref = np.array([vx, vy]) if feasible else omega * (tgt + violation - np.array([x, y]))
+        inputs = np.array([(x - vref[0] / omega, y - vref[1] / omega), (zx, zy), (p0x, p0y), ds, rest])
+        lnd = np.array(land)
+        footholds = lnd[None, :]
+        zmp_tr, com = _trajectories(t, dur.reshape(-1), jm, inputs, omega, footholds)
+        swing = _retarget(t, tau, el, wpos, wvel, wacc, lnd, z1, h, yaw, y1)
+        t_min, t_max = lim.period_bounds
+        period = el + tau + t_tr
+        step = lnd - np.array([p0x, p0y])
+        return FeedbackPlan(
+            t0=t,
+            remaining=tau,
+            period=period,
+            shifts=(step - np.array(ds))[None, :],
+            footholds=footholds,
+            landing=lnd,
+            steps=step[None, :],
+            stance_sides=(stance_side,),
+            xu_target=tgt,
+            violation=violation,
+            feasible=feasible,
+            recovery_steps=(0, 0),
+            swing_ok=swing_ok,
+            timing_ok=t_min - 1e-12 <= period <= t_max + 1e-12,
+            free_time=False,
+            com_ref_velocity0=vref,
+            zmp_trajectory=zmp_tr,
+            com_trajectory=com,
+            swing_trajectory=swing,
+        )
 
     def _batch_axis(
         self, b: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray, nominal: float
@@ -973,7 +1209,6 @@ class Replanner:
         fn.inputs[0][0] = tau
         dur, jm, _ = fn()
         n_theta = 2 * n + 2
-        m1 = 2 * n + 1
         x, y, vx, vy = state
         target = np.array([tx, ty])
         if feasible:
@@ -986,15 +1221,7 @@ class Replanner:
         inputs[2] = (p0x, p0y)
         inputs[3 : 3 + n] = ds
         inputs[3 + n :] = shifts
-        data = jm.reshape(n_theta + 1, 14 * m1).T @ inputs
-        if not np.isfinite(data).all() or not np.isfinite(footholds).all():
-            raise PlanningError(f"the feedback plan is not finite (footholds {footholds.tolist()} m)")
-        rows_poly = 12 * m1
-        poly = data[:rows_poly].reshape(m1, 4, 3, 2)
-        gains = data[rows_poly:].reshape(m1, 2, 2)
-        knots = t + np.concatenate([[0.0], np.cumsum(dur)])
-        zmp = PiecewiseZmp._from_arrays(knots, np.ascontiguousarray(poly[:, :, 0, :]))
-        com = BoundedCom(knots, np.concatenate([dur, [np.inf]]), poly, gains, omega)
+        zmp, com = _trajectories(t, dur, jm, inputs, omega, footholds)
         swing = _retarget(t, tau, elapsed, wpos, wvel, wacc, footholds[0], z1, h, yaw, y1)
         first = 0 if stance_side == "left" else 1
         sides = tuple(("left", "right")[(first + k) % 2] for k in range(n))

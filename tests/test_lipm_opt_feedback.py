@@ -9,7 +9,7 @@ import pytest
 from scipy.integrate import quad, solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
-from lipm_opt import GaitParameters, InvalidParameterError, plan_step
+from lipm_opt import GaitParameters, InvalidParameterError, plan_step, plan_stop
 from lipm_opt.feedback import (
     Replanner,
     SpeedProfile,
@@ -222,6 +222,115 @@ def test_unreachable_state_is_reported_not_clipped_silently():
         plan.com_ref_velocity0, w * (plan.xu_target + plan.violation - state["com_pos"]), atol=1e-12
     )
     assert quad_xu(plan, w, 0) == pytest.approx(plan.xu_target[0] + plan.violation[0], abs=1e-10)
+
+
+# The stop step of the same walk: left stance at STANCE, the swing lands beside it by the thesis.
+STOP = plan_stop(
+    GaitParameters(n_preview=3, period=0.8, double_support_ratio=0.2, step_length=0.2,
+                   step_width=0.2, velocity_policy="thesis"),
+    (0.03, 0.06), (0.25, 0.25), STANCE, "left", (-0.1, -0.1, 0.0), 0.0, stop_step_length=0.1,
+)  # fmt: skip
+
+
+def stop_state(t, dv=(0.0, 0.0)):
+    """The stop plan's state at t, with a velocity change dv [m/s] (a push)."""
+    p, v, _ = STOP.com(t)
+    sp, sv, sa = STOP.swing(t)
+    return {**mid_state(t), "com_pos": p[0], "com_vel": v[0] + np.asarray(dv), "zmp": STOP.zmp(t)[0],
+            "swing_pos": sp[0], "swing_vel": sv[0], "swing_acc": sa[0]}  # fmt: skip
+
+
+def test_stop_replan_brings_the_com_to_rest_between_the_feet_by_quadrature_and_ode():
+    """Undisturbed, the mid-step stop replan keeps plan_stop's landing; after a forward push it
+    lands further forward, and from the measured state the LIPM (solve_ivp) comes to rest at the
+    midpoint of the feet: x_u*(t) = x_c + ẋ_c/ω by quadrature of (2.16)."""
+    rp = Replanner(GAIT, LIMITS)
+    w = GAIT.omega
+    for t in (0.1, 0.4):
+        still = rp.replan_stop(**stop_state(t))
+        assert still.feasible and still.footholds.shape == (1, 2)
+        np.testing.assert_allclose(still.landing, STOP.footholds[0], atol=1e-12)
+        ts = np.linspace(t, t + 3.0, 7)
+        np.testing.assert_allclose(still.com(ts)[0], STOP.com(ts)[0], atol=1e-12)
+    state = stop_state(0.3, dv=(0.08, -0.03))
+    plan = rp.replan_stop(**state)
+    assert plan.feasible and plan.remaining == pytest.approx(0.34)
+    assert plan.period == pytest.approx(0.3 + 0.34 + 0.16)
+    assert plan.landing[0] > STOP.footholds[0, 0] + 0.02  # pushed forward: a longer stop step
+    for d in range(2):
+        target = state["com_pos"][d] + state["com_vel"][d] / w
+        assert quad_xu(plan, w, d) == pytest.approx(target, abs=1e-10)
+    np.testing.assert_allclose(plan.zmp(state["t"])[0], state["zmp"], atol=1e-14)
+    mid = 0.5 * (np.asarray(STANCE) + plan.landing)
+    np.testing.assert_allclose(plan.zmp(plan.end + 0.5)[0], mid, atol=1e-14)
+    # at rest: x_u = the midpoint (the CoM converges to it), the CoM near it 2 s later
+    y_end = ode(plan, w, [*state["com_pos"], *state["com_vel"]], plan.end + 2.0, atol=1e-6)
+    np.testing.assert_allclose(y_end[:2] + y_end[2:] / w, mid, atol=1e-6)
+    np.testing.assert_allclose(y_end[:2], mid, atol=1e-4)
+    np.testing.assert_allclose(y_end[2:], 0.0, atol=1e-3)
+    check_bounds(plan, LIMITS, state)
+    np.testing.assert_allclose(plan.swing_trajectory.landing[:2], plan.landing, atol=1e-14)
+    # From the swing's current target the landing moves only as far as the resting ZMP needs:
+    # x to where the rest is 3/4 of the way from the stance foot, y kept (its rest in the band).
+    near = rp.replan_stop(**state, current_landing=STOP.footholds[0])
+    rest = near.zmp(near.end)[0]
+    np.testing.assert_allclose(rest, mid, atol=1e-12)  # the same resting ZMP: (2.16) fixes it
+    assert near.landing[0] == pytest.approx(STANCE[0] + (rest[0] - STANCE[0]) / 0.75, abs=1e-12)
+    assert near.landing[1] == pytest.approx(STOP.footholds[0, 1], abs=1e-12)
+    assert STOP.footholds[0, 0] < near.landing[0] < plan.landing[0]
+    y_end = ode(near, w, [*state["com_pos"], *state["com_vel"]], near.end + 2.0, atol=1e-6)
+    np.testing.assert_allclose(y_end[:2] + y_end[2:] / w, rest, atol=1e-6)
+
+
+def test_stop_replan_rests_between_the_feet_or_reports_what_it_cannot_capture():
+    """A lateral push toward the stance leg: the swing foot lands at the minimum width (no
+    cross-over) and the CoM comes to rest (solve_ivp) over a ZMP nearer the stance foot, still
+    between the feet. A push no stop can absorb: the landing at the reach, the violation the
+    quadrature's x_u* minus the target, the reference CoM the bounded one of that violation. A
+    touched-down landing is kept, the resting ZMP moved to capture the state."""
+    rp = Replanner(GAIT, LIMITS)
+    w = GAIT.omega
+    state = stop_state(0.3, dv=(0.0, 0.05))
+    plan = rp.replan_stop(**state)
+    assert plan.feasible
+    assert plan.landing[1] == pytest.approx(STANCE[1] - LIMITS.min_width, abs=1e-12)
+    rest = plan.zmp(plan.end)[0]
+    assert plan.landing[1] < rest[1] < STANCE[1]
+    assert rest[1] > 0.5 * (STANCE[1] + plan.landing[1]) + 0.01  # off the midpoint, stanceward
+    y_end = ode(plan, w, [*state["com_pos"], *state["com_vel"]], plan.end + 2.0, atol=1e-6)
+    np.testing.assert_allclose(y_end[:2] + y_end[2:] / w, rest, atol=1e-6)
+    check_bounds(plan, LIMITS, state)
+    for dv, d, bound in (((1.2, 0.0), 0, STANCE[0] + LIMITS.step_forward),
+                         ((0.0, 0.3), 1, STANCE[1] - LIMITS.min_width)):  # fmt: skip
+        state = stop_state(0.3, dv=dv)
+        plan = rp.replan_stop(**state)
+        assert not plan.feasible and abs(plan.violation[d]) > 0.01
+        assert plan.landing[d] == pytest.approx(bound, abs=1e-12)
+        check_bounds(plan, LIMITS, state)
+        for k in range(2):
+            assert quad_xu(plan, w, k) == pytest.approx(plan.xu_target[k] + plan.violation[k], abs=1e-10)
+        np.testing.assert_allclose(
+            plan.com_ref_velocity0,
+            w * (plan.xu_target + plan.violation - state["com_pos"]),
+            atol=1e-12,
+        )
+    state = stop_state(0.5)
+    for miss, feasible in (((0.03, -0.02), True), ((-0.25, 0.0), False)):
+        landing = STOP.footholds[0] + np.array(miss)
+        plan = rp.replan_stop(**state, landing=landing)
+        np.testing.assert_allclose(plan.landing, landing, atol=1e-14)
+        np.testing.assert_allclose(plan.swing_trajectory.landing[:2], landing, atol=1e-14)
+        assert plan.feasible is feasible
+        rest = plan.zmp(plan.end)[0]
+        for k in range(2):  # the resting ZMP stays between the feet
+            assert min(STANCE[k], landing[k]) - 1e-12 <= rest[k] <= max(STANCE[k], landing[k]) + 1e-12
+        pos, vel, _ = plan.com(plan.t0)
+        y_end = ode(plan, w, [*pos[0], *vel[0]], plan.end + 2.0, atol=1e-6)
+        np.testing.assert_allclose(y_end[:2] + y_end[2:] / w, rest, atol=1e-6)
+    with pytest.raises(InvalidParameterError, match="stance_foot"):
+        rp.replan_stop(**state, stance_foot=(0.0, math.inf))
+    with pytest.raises(InvalidParameterError, match="remaining"):
+        rp.replan_stop(**{**state, "remaining": 0.0})
 
 
 def _gait_kw(g):
