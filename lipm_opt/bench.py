@@ -153,7 +153,7 @@ def _feedback_rows(calls: int, rng: np.random.Generator) -> dict[str, dict[str, 
             "target_us": 1000.0,
         },
         "feedback 2-step lateral recovery, fixed time, n=3": _time(lambda i: rp.replan(*lateral), calls),
-        "feedback stop-step replan (landing and resting ZMP), fixed time": _time(
+        "feedback stop-step replan, fixed time": _time(
             lambda i: rp.replan_stop(*states[i % n_in], current_landing=(0.3, -0.1)), calls
         ),
         "feedback mid-step replan, free time (51-point scan), n=3": _time(
