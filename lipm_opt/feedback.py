@@ -656,6 +656,17 @@ def _solve_axis(
     return _AxisSolution(x, float(b @ x - c), False, n)
 
 
+def _reach_box(lo: float, hi: float, slo: float, shi: float) -> tuple[float, float, bool]:
+    """The reachable interval [lo, hi] of a first landing within the swing-speed box [slo, shi]
+    (per axis, m), and True; where the two miss each other the reach wins: its end nearer the
+    swing box, and False (reported as ``swing_ok``)."""
+    nlo, nhi = max(lo, slo), min(hi, shi)
+    if nlo <= nhi:
+        return nlo, nhi, True
+    end = hi if shi > hi else lo
+    return end, end, False
+
+
 def _state_inputs(
     t: float,
     com_pos: object,
@@ -778,11 +789,8 @@ class Replanner:
         sw_lo_y, sw_hi_y = min(a1, a2), max(a1, a2)
         swing_ok = True
         for lo, hi, slo, shi in ((lo_x, hi_x, sw_lo_x, sw_hi_x), (lo_y, hi_y, sw_lo_y, sw_hi_y)):
-            nlo, nhi = max(lo[0], slo), min(hi[0], shi)
-            if nlo > nhi:  # the swing box misses the reachable steps: the reach wins, reported
-                swing_ok = False
-                nlo = nhi = hi[0] if shi > hi[0] else lo[0]
-            lo[0], hi[0] = nlo, nhi
+            lo[0], hi[0], ok = _reach_box(lo[0], hi[0], slo, shi)
+            swing_ok = swing_ok and ok
         if pin_ is not None:  # a known landing: the first step is where the foot is
             lo_x[0] = hi_x[0] = pin_[0]
             lo_y[0] = hi_y[0] = pin_[1]
@@ -1016,12 +1024,9 @@ class Replanner:
                 u = need[i] - foot[i]
                 s_lo, s_hi = sorted((u / (1.0 - b), u / b))
                 step = min(max(land[i] - foot[i], s_lo), s_hi)
-                lo, hi = boxes[i]
-                slo, shi = max(lo, wpos[i] - reach), min(hi, wpos[i] + reach)
-                if slo > shi:  # the swing box misses the reachable steps: the reach wins
-                    swing_ok = False
-                    slo = shi = hi if wpos[i] + reach > hi else lo
-                land[i] = min(max(foot[i] + step, slo), shi)
+                lo, hi, ok = _reach_box(*boxes[i], wpos[i] - reach, wpos[i] + reach)
+                swing_ok = swing_ok and ok
+                land[i] = min(max(foot[i] + step, lo), hi)
         # the resting ZMP in the band between the feet nearest to the need
         rest = [0.0, 0.0]
         for i in range(2):

@@ -329,6 +329,8 @@ def test_stop_replan_rests_between_the_feet_or_reports_what_it_cannot_capture():
         np.testing.assert_allclose(y_end[:2] + y_end[2:] / w, rest, atol=1e-6)
     with pytest.raises(InvalidParameterError, match="stance_foot"):
         rp.replan_stop(**state, stance_foot=(0.0, math.inf))
+    with pytest.raises(InvalidParameterError, match="current_landing"):
+        rp.replan_stop(**state, current_landing=(math.nan, 0.0))
     with pytest.raises(InvalidParameterError, match="remaining"):
         rp.replan_stop(**{**state, "remaining": 0.0})
 
@@ -561,6 +563,14 @@ def test_random_states_give_finite_plans_within_the_bounds():
                 check_bounds(plan, LIMITS, state, side_sign=-1.0 if side == "left" else 1.0)
             else:  # the swing box missed the reachable steps (reported): the reach still holds
                 assert np.all(np.abs(plan.steps[:, 0] - 0.1) <= 0.3 + 1e-12)  # [-0.2, 0.4] m
+        stop = rp.replan_stop(**state)  # the stop step: the same hard bounds on its one step
+        values = [stop.landing, stop.violation, stop.com(stop.t0 + 0.3)[0], stop.zmp(stop.t0 + 1.0)]
+        assert all(np.isfinite(v).all() for v in values)
+        if stop.swing_ok:
+            check_bounds(stop, LIMITS, state, side_sign=-1.0 if side == "left" else 1.0)
+        else:
+            assert -0.2 - 1e-12 <= stop.steps[0, 0] <= 0.4 + 1e-12
+            assert 0.1 - 1e-12 <= abs(stop.steps[0, 1]) <= 0.4 + 1e-12
 
 
 def test_replan_swing_height_sets_the_retargeted_apex():
