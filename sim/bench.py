@@ -129,6 +129,7 @@ def format_table(results: list[dict[str, Any]]) -> str:
         ctrl = p["controller"] + (f"/{p['qp_solver']}" if p["controller"] == "qp" else "")
         ctrl += "+zmp" if p.get("zmp_constraint") else ""
         ctrl += "+fb" if p.get("feedback_rate") else ""
+        ctrl += "+ft" if p.get("feedback_rate") and p.get("feedback_free_time") else ""
         if r["fell"]:
             fell = f"yes, {r['fall_time']:.2f} s ({r['fall_cause'].split(':')[0]})"
         else:

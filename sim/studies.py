@@ -12,8 +12,9 @@ name           walks (full; ``--quick``)                                    figu
 ``push_map``   QP, 4-step walk, 0.1 s push on the base in step 2;           smallest force that
                ±x, ±y x {early, mid, late single support (0.2, 0.5, 0.8),  fell, per direction x
                double support (0.5)} x 150..400 N step 50 (quick: +x, +y    phase (a scan: "> max"
-               x mid x 200, 300, 400 N); feedback stepping off (``qp``)     when none fell); per
-               and at 50 Hz (``qp+fb``): 192 walks (quick 12)               axis the smallest one
+               x mid x 200, 300, 400 N); feedback stepping off (``qp``),    when none fell); per
+               at 50 Hz (``qp+fb``) and at 50 Hz with the step time free    axis the smallest one
+               (``qp+fb+ft``, ``feedback_free_time``): 288 walks (quick 18)
                                                                             as an impulse [N s] vs
                                                                             issue 11's 30 / 25,
                                                                             each next to its LIPM
@@ -295,7 +296,9 @@ def _gait_record(row: dict[str, Any]) -> dict[str, Any]:
 def _variant(params: WalkParameters) -> str:
     """The controller label of the bench table (``qp/osqp+fb``)."""
     ctrl = params.controller + (f"/{params.qp_solver}" if params.controller == "qp" else "")
-    return ctrl + ("+fb" if params.feedback_rate else "")
+    if not params.feedback_rate:
+        return ctrl
+    return ctrl + ("+fb+ft" if params.feedback_free_time else "+fb")
 
 
 @dataclass(frozen=True)
@@ -343,6 +346,9 @@ class PushMapStudy:
     def description(self) -> str:
         rate = self.params.feedback_rate
         fb = f"feedback stepping {rate:g} Hz" if rate else "feedback stepping off"
+        if rate and self.params.feedback_free_time:
+            lo, hi = self.params.feedback_period_range
+            fb += f", step time free ({lo:g}-{hi:g} T)"
         return f"push map: {self.duration:g} s pushes in step {self.step} of {self.params.steps}, {fb}"
 
     def runs(self) -> list[Run]:
@@ -539,9 +545,10 @@ def studies(quick: bool = False, base: WalkParameters | None = None) -> list[Stu
     else:
         dirs, phases, forces = ("x", "-x", "y", "-y"), tuple(PHASES), PUSH_FORCES
     rows: list[Study] = [
-        PushMapStudy(replace(push_base, feedback_rate=rate), dirs, phases, forces, step=2)
-        for rate in (0.0, 50.0)
-    ]
+        PushMapStudy(replace(push_base, feedback_rate=rate, feedback_free_time=free), dirs, phases,
+                     forces, step=2)
+        for rate, free in ((0.0, False), (50.0, False), (50.0, True))
+    ]  # fmt: skip
     gait = replace(
         base,
         steps=GAIT_STEPS_QUICK if quick else GAIT_STEPS,

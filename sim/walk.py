@@ -653,6 +653,7 @@ FIELD_FLAGS: dict[str, str] = {
     "terrain": "--terrain",
     "feedback_rate": "--feedback-rate",
     "feedback_free_time": "--feedback-free-time",
+    "feedback_period_range": "--feedback-period-range",
     "speed_profile": "--speed-profile",
     "base_angular_velocity": "--base-angular-velocity",
 }
@@ -732,6 +733,7 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         "ground_adaptation": args.ground_adaptation,
         "feedback_rate": args.feedback_rate,
         "feedback_free_time": args.feedback_free_time,
+        "feedback_period_range": args.feedback_period_range,
         "base_angular_velocity": args.base_angular_velocity,
         "speed_profile": args.speed_profile,
     }
@@ -894,6 +896,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="with --feedback-rate: replan the remaining step time too",
     )  # fmt: skip
     p.add_argument(
+        "--feedback-period-range", type=period_range_arg, default=WalkParameters.feedback_period_range,
+        metavar="LO:HI",
+        help="with --feedback-free-time: the step period a replan may choose, as multiples "
+        "LO:HI of the nominal period, 0 < LO <= 1 <= HI <= 5 (default 0.8:1.5)",
+    )  # fmt: skip
+    p.add_argument(
         "--speed-profile", type=speed_profile_arg, default=None, metavar="T:V,...",
         help="commanded speed [m/s] over time [s] from the first step, e.g. 0:0,2:0.5,8:0.1,12:0 "
         "(linear in between); each step's period by case I in [0.6, 1.5] s, d = vT",
@@ -913,6 +921,22 @@ def _cruise_arg(text: str) -> float | None:
         raise argparse.ArgumentTypeError(
             f"--swing-cruise must be 'auto' or a number in [0, {MAX_CRUISE:g}], got {text!r}"
         ) from None
+
+
+def period_range_arg(text: str) -> tuple[float, float]:
+    """``--feedback-period-range LO:HI``: multiples of the nominal period, 0 < LO <= 1 <= HI <= 5."""
+    msg = (
+        "--feedback-period-range must be LO:HI, multiples of the nominal period with "
+        f"0 < LO <= 1 <= HI <= 5 [-], got {text!r}"
+    )
+    parts = text.split(":")
+    try:
+        lo, hi = (float(v) for v in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(msg) from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= 1.0 <= hi <= 5.0):
+        raise argparse.ArgumentTypeError(msg)
+    return lo, hi
 
 
 def speed_profile_arg(text: str) -> tuple[tuple[float, float], ...]:

@@ -126,6 +126,13 @@ FLAGS = [
     Flag(*WALK, "--imu-noise", 1, ("-0.01", "0.2")),
     Flag(*WALK, "--terrain", 1, ("x", "plate:abc@1", "plate:0.02", "ramp:90deg@1"), numeric=False),
     Flag(*WALK, "--feedback-rate", 1, ("-1", "1001")),
+    Flag(
+        *WALK,
+        "--feedback-period-range",
+        1,
+        ("0.8", "0:1.5", "1.1:1.5", "0.8:0.9", "0.8:6", "a:b", "nan:1.5", "0.8:1.5:2", ""),
+        numeric=False,
+    ),
     Flag(*WALK, "--speed-profile", 1, ("0:0,1", "1:0,0:1", "0:20", "a:b", ""), numeric=False),
     Flag(*WALK, "--base-angular-velocity", 1, ("guess", ""), numeric=False),
     Flag(*WALK, "--gyro-noise", 1, ("-0.01", "1.1")),

@@ -261,3 +261,57 @@ def test_feedback_tilt_trigger_is_checked() -> None:
     for bad in (-0.01, 0.6, float("nan"), True):
         with pytest.raises(WalkParameterError, match="feedback_tilt_trigger"):
             walk_parameters("legs", feedback_tilt_trigger=bad)
+
+
+def timed_push_walk(free_time: bool):
+    """Talos, 4 steps, QP, 50 Hz, 300 N for 0.1 s in +x in the middle of step 2's single support,
+    with the remaining step time replanned (``free_time``) or kept; the period of every free-time
+    replan."""
+    params = walk_parameters("talos", steps=4, feedback_rate=50.0, feedback_free_time=free_time)
+    ps = PushSimulation(params, Push(300.0, "x", 0.1, 2, 0.5, "single"))
+    ctrl = ps.walk.controller
+    periods: list[float] = []
+    replanner = ctrl._replanner
+    original = replanner.replan
+
+    def spy(*args, **kw):
+        plan = original(*args, **kw)
+        if kw.get("free_time"):
+            periods.append(plan.period)
+        return plan
+
+    replanner.replan = spy
+    return ps.run(), ctrl, periods
+
+
+def test_free_step_time_keeps_the_period_range_and_talos_survives_a_push_fixed_time_does_not() -> None:
+    res_fixed, _, periods_fixed = timed_push_walk(False)
+    res, ctrl, periods = timed_push_walk(True)
+    T = ctrl.walk_gait.period
+    lo, hi = ctrl.params.feedback_period_range
+    assert (lo, hi) == (0.8, 1.5) and T == pytest.approx(1.0)
+    # MuJoCo's outcome: with the touchdown time fixed the push is a fall, replanned it is walked.
+    assert res_fixed.applied and not res_fixed.survived and not periods_fixed
+    assert res.applied and res.survived and res.report.steps_completed == 4
+    # Every free-time replan chose a period within the range, and the push shortened a step.
+    assert periods and min(periods) >= lo * T - 1e-9 and max(periods) <= hi * T + 1e-9
+    assert min(periods) < 0.95 * T
+    # The steps as walked (one start to the next, the controller's clock against the range; a
+    # touchdown by force may come earlier than planned, the step's end does not).
+    starts = [r["t0"] for r in res.report.steps]
+    for a, b in itertools.pairwise(starts):
+        assert lo * T - 2e-3 <= b - a <= hi * T + 2e-3
+
+
+def test_feedback_period_range_is_checked() -> None:
+    for bad in ((0.0, 1.5), (1.1, 1.5), (0.8, 0.9), (0.8, 6.0), (0.8, float("nan")), (True, 1.5), 0.8):
+        with pytest.raises(WalkParameterError, match="feedback_period_range"):
+            walk_parameters("legs", feedback_period_range=bad)
+    # a range that misses the robot's step periods at this period: named at the walk's start
+    from sim.walk import WalkSimulation
+
+    with pytest.raises(WalkParameterError, match="feedback_period_range"):
+        WalkSimulation(
+            walk_parameters("legs", steps=1, period=2.5, feedback_rate=50.0,
+                            feedback_period_range=(1.0, 1.0))
+        )  # fmt: skip

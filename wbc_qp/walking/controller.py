@@ -257,6 +257,17 @@ class WalkingController:
         }
         if p.feedback_rate > 0.0:
             limits = robot.stepping_limits if robot.stepping_limits is not None else SteppingLimits()
+            # the free-time replans' step periods: feedback_period_range times the nominal
+            # period, within the robot's bounds
+            (lo, hi), period = limits.period_bounds, self.walk_gait.period
+            f_lo, f_hi = p.feedback_period_range
+            lo, hi = max(lo, f_lo * period), min(hi, f_hi * period)
+            if lo > hi:
+                raise WalkingParameterError(
+                    f"feedback_period_range {p.feedback_period_range} times the period {period:g} s "
+                    f"misses the robot's step periods {limits.period_bounds} s"
+                )
+            limits = replace(limits, period_bounds=(lo, hi))
             self._replanner = Replanner(self.walk_gait, limits)
             self._nominal_gait = p.gait(
                 self.z_walk, "thesis", step_width=w, swing_speed=robot.swing_speed

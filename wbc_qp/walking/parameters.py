@@ -133,7 +133,11 @@ class WalkingParameters:
         (:class:`lipm_opt.feedback.Replanner`: the landing within the robot's stepping limits,
         recovery over several steps when one cannot capture the state, the swing retargeted;
         each touchdown replans the double support on the landed foot);
-        ``feedback_free_time`` replans the remaining step time too; ``feedback_deadband`` in
+        ``feedback_free_time`` replans the remaining step time too, the step period within
+        ``feedback_period_range`` (lo, hi) times the nominal period T [-] (0 < lo <= 1 <= hi <= 5;
+        intersected with the robot's stepping limits; default (0.8, 1.5): a step may end up to
+        0.2 T earlier or 0.5 T later than planned; within only the robots' own bounds, T_min
+        0.3 s, Talos' push map was worse than with the time fixed, README); ``feedback_deadband`` in
         [0, 1]: a replan is made only when the measured capture point leaves the reference's by
         more than this fraction of the stance foot's half-length (x) / half-width (y) times
         1 - e^{-ωτ} (τ the remaining single support): the error the stabilizer's ankle strategy
@@ -210,6 +214,7 @@ class WalkingParameters:
     turn_per_step: float = 0.0
     feedback_rate: float = 0.0
     feedback_free_time: bool = False
+    feedback_period_range: tuple[float, float] = (0.8, 1.5)
     feedback_deadband: float = 0.8
     feedback_tilt_trigger: float = 0.0
     speed_profile: tuple[tuple[float, float], ...] | None = None
@@ -330,6 +335,19 @@ class WalkingParameters:
             raise WalkingParameterError(
                 f"feedback_free_time must be True or False, got {self.feedback_free_time!r}"
             )
+        fr = self.feedback_period_range
+        if (
+            not isinstance(fr, tuple | list)
+            or len(fr) != 2
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in fr)
+            or not all(math.isfinite(v) for v in fr)
+            or not (0.0 < fr[0] <= 1.0 <= fr[1] <= 5.0)
+        ):
+            raise WalkingParameterError(
+                "feedback_period_range must be (lo, hi) multiples of the nominal period with "
+                f"0 < lo <= 1 <= hi <= 5 [-], got {fr!r}"
+            )
+        object.__setattr__(self, "feedback_period_range", (float(fr[0]), float(fr[1])))
         check_number("contact_threshold", self.contact_threshold, 0.0, 1000.0, "N")
         if not isinstance(self.ground_adaptation, bool):
             raise WalkingParameterError(
