@@ -924,19 +924,18 @@ def _cruise_arg(text: str) -> float | None:
 
 
 def period_range_arg(text: str) -> tuple[float, float]:
-    """``--feedback-period-range LO:HI``: multiples of the nominal period, 0 < LO <= 1 <= HI <= 5."""
-    msg = (
-        "--feedback-period-range must be LO:HI, multiples of the nominal period with "
-        f"0 < LO <= 1 <= HI <= 5 [-], got {text!r}"
-    )
-    parts = text.split(":")
+    """``--feedback-period-range LO:HI``: multiples of the nominal period
+    (:func:`wbc_qp.walking.parameters.check_period_range`)."""
+    from wbc_qp.walking.parameters import check_period_range
+
     try:
-        lo, hi = (float(v) for v in parts)
+        value: object = tuple(float(v) for v in text.split(":"))
     except ValueError:
-        raise argparse.ArgumentTypeError(msg) from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= 1.0 <= hi <= 5.0):
-        raise argparse.ArgumentTypeError(msg)
-    return lo, hi
+        value = text
+    try:
+        return check_period_range("--feedback-period-range", value, "LO:HI")
+    except WalkParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def speed_profile_arg(text: str) -> tuple[tuple[float, float], ...]:

@@ -55,6 +55,25 @@ class WalkingParameterError(ValueError):
     """A walk parameter is out of its allowed range; the message names it and the range."""
 
 
+def check_period_range(name: str, value: object, form: str = "(lo, hi)") -> tuple[float, float]:
+    """``value`` as a (lo, hi) pair of multiples of the nominal period with 0 < lo <= 1 <= hi <= 5
+    (``feedback_period_range`` or its CLI flag, ``name``, written ``form`` in the message), else
+    :class:`WalkingParameterError`."""
+    ok = (
+        isinstance(value, tuple | list)
+        and len(value) == 2
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+        and all(math.isfinite(v) for v in value)
+        and 0.0 < value[0] <= 1.0 <= value[1] <= 5.0
+    )
+    if not ok:
+        raise WalkingParameterError(
+            f"{name} must be {form}, multiples of the nominal period with "
+            f"0 < lo <= 1 <= hi <= 5 [-], got {value!r}"
+        )
+    return float(value[0]), float(value[1])  # type: ignore[index]
+
+
 def check_number(
     name: str, value: float, low: float, high: float, unit: str = "", *, open_low: bool = False
 ) -> None:
@@ -335,19 +354,8 @@ class WalkingParameters:
             raise WalkingParameterError(
                 f"feedback_free_time must be True or False, got {self.feedback_free_time!r}"
             )
-        fr = self.feedback_period_range
-        if (
-            not isinstance(fr, tuple | list)
-            or len(fr) != 2
-            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in fr)
-            or not all(math.isfinite(v) for v in fr)
-            or not (0.0 < fr[0] <= 1.0 <= fr[1] <= 5.0)
-        ):
-            raise WalkingParameterError(
-                "feedback_period_range must be (lo, hi) multiples of the nominal period with "
-                f"0 < lo <= 1 <= hi <= 5 [-], got {fr!r}"
-            )
-        object.__setattr__(self, "feedback_period_range", (float(fr[0]), float(fr[1])))
+        fr = check_period_range("feedback_period_range", self.feedback_period_range)
+        object.__setattr__(self, "feedback_period_range", fr)
         check_number("contact_threshold", self.contact_threshold, 0.0, 1000.0, "N")
         if not isinstance(self.ground_adaptation, bool):
             raise WalkingParameterError(
