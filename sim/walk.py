@@ -523,7 +523,7 @@ class WalkSimulation(PlantViews):
         p = self.params
         total = p.settle_time + p.start_duration + p.steps * p.period
         if p.stop:
-            total += p.period + p.hold_time
+            total += p.stop_period + p.hold_time
         return math.ceil(total * p.control_rate) + 2
 
     def step(self) -> bool:
@@ -655,6 +655,7 @@ FIELD_FLAGS: dict[str, str] = {
     "feedback_free_time": "--feedback-free-time",
     "feedback_period_range": "--feedback-period-range",
     "speed_profile": "--speed-profile",
+    "stop_min_period": "--stop-min-period",
     "base_angular_velocity": "--base-angular-velocity",
 }
 
@@ -724,6 +725,7 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         "zmp_constraint": args.zmp_constraint,
         "load_feedforward": args.load_feedforward,
         "stop": not args.no_stop,
+        "stop_min_period": args.stop_min_period,
         "robot": args.robot,
         "base_state": args.base_state,
         "imu_orientation_noise": args.imu_noise,
@@ -852,6 +854,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "gravity only, or none (the thesis' plain q + δq)",
     )  # fmt: skip
     p.add_argument("--no-stop", action="store_true", help="end after the last step, no stop step")
+    p.add_argument(
+        "--stop-min-period", type=number_arg(float, "--stop-min-period", 0.0, 5.0, "s"),
+        default=d.stop_min_period, metavar="S",
+        help=f"the stop step's period is max(--period, S) [s], 0..5; 0: the walk's period, as "
+        f"in the thesis ({d.stop_min_period:g})",
+    )  # fmt: skip
     p.add_argument(
         "--base-state", choices=("truth", "estimated"), default=d.base_state,
         help="floating base for the controller: the simulator's ground truth (default) or the "

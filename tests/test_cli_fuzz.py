@@ -133,6 +133,7 @@ FLAGS = [
         ("0.8", "0:1.5", "1.1:1.5", "0.8:0.9", "0.8:6", "a:b", "nan:1.5", "0.8:1.5:2", ""),
         numeric=False,
     ),
+    Flag(*WALK, "--stop-min-period", 1, ("-0.1", "5.1")),
     Flag(*WALK, "--speed-profile", 1, ("0:0,1", "1:0,0:1", "0:20", "a:b", ""), numeric=False),
     Flag(*WALK, "--base-angular-velocity", 1, ("guess", ""), numeric=False),
     Flag(*WALK, "--gyro-noise", 1, ("-0.01", "1.1")),

@@ -375,3 +375,42 @@ def test_landing_error_without_a_touchdown_is_missing_not_zero() -> None:
     assert out["landing_error_max"] is None and out["landing_error_rms"] is None
     assert "landing error        max n/a mm, RMS n/a mm" in rep.format()
     assert "(touchdown placement vs the swing's target, 0 steps)" in rep.format()
+
+
+def fast_gait_stop(stop_min_period: float) -> tuple[WalkSimulation, object]:
+    """The bundled legs at T = 0.5 s, r = 0.1, d_ss = 0 (the quick bench's first gait-grid cell):
+    10 steps, QP, measured velocity policy, 50 Hz feedback stepping, then the stop step."""
+    sim = WalkSimulation(
+        WalkParameters(steps=10, period=0.5, double_support_ratio=0.1, single_support_length=0.0,
+                       velocity_policy="measured", feedback_rate=50.0,
+                       stop_min_period=stop_min_period)
+    )  # fmt: skip
+    return sim, sim.run()
+
+
+def test_the_stop_step_of_a_fast_gait_takes_stop_min_period_and_the_walk_stops_standing() -> None:
+    sim, rep = fast_gait_stop(0.8)
+    ctrl = sim.controller
+    stop = rep.steps[-1]
+    assert stop["stop"] and sim.params.stop_period == 0.8
+    # The stop step lasts 0.8 s on the controller's clock (its start to the standing phase), not
+    # the walk's 0.5 s, and the walk ends standing: MuJoCo sees both feet on the floor and the
+    # CoM at rest (subtree momentum of the whole model, not the controller's estimate).
+    assert ctrl.end_time - ctrl.params.hold_time - stop["t0"] == pytest.approx(0.8, abs=2e-3)
+    assert not rep.fell and rep.stopped and rep.steps_completed == 10
+    contacts = _floor_contacts(sim)
+    assert any("left" in n for n in contacts) and any("right" in n for n in contacts)
+    mujoco.mj_subtreeVel(sim.model, sim.data)
+    assert np.linalg.norm(sim.data.subtree_linvel[0][:2]) < 0.05
+    # At the walk's own period (the thesis' stop) the same walk falls in its stop step.
+    _, rep0 = fast_gait_stop(0.0)
+    assert rep0.fell and rep0.steps_completed == 10 and rep0.fall_time > rep0.steps[-1]["t0"]
+    assert rep0.steps[-1]["stop"]
+
+
+def test_stop_min_period_is_checked() -> None:
+    for bad in (-0.1, 5.1, math.nan, True, "0.8"):
+        with pytest.raises(WalkParameterError, match=r"stop_min_period .*\[0, 5\] s"):
+            WalkParameters(stop_min_period=bad)
+    assert WalkParameters(period=1.2).stop_period == 1.2
+    assert WalkParameters(period=0.5, stop_min_period=0.0).stop_period == 0.5

@@ -178,8 +178,9 @@ def test_speed_profile_is_checked() -> None:
     ):
         with pytest.raises(WalkParameterError, match="speed_profile"):
             walk_parameters("legs", speed_profile=bad, **kw)
-    with pytest.raises(WalkParameterError, match="speed_period_bounds"):
-        walk_parameters("legs", speed_profile=((0.0, 0.3),), speed_period_bounds=(1.0, 0.5))
+    for bad in ((1.0, 0.5), (True, 1.5), (0.6, float("nan")), (0.1, 1.5), (0.6, 5.5), 0.6):
+        with pytest.raises(WalkParameterError, match="speed_period_bounds"):
+            walk_parameters("legs", speed_profile=((0.0, 0.3),), speed_period_bounds=bad)
 
 
 def test_feedback_stepping_with_ground_adaptation_retargets_the_commanded_swing() -> None:

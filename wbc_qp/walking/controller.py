@@ -181,7 +181,10 @@ class WalkingController:
         #: The step width Δy of the walk [m].
         self.step_width = w
         self.walk_gait = p.gait(self.z_walk, step_width=w, swing_speed=robot.swing_speed)
-        self.stop_gait = p.gait(self.z_walk, p.stop_policy, step_width=w, swing_speed=robot.swing_speed)
+        self.stop_gait = replace(
+            p.gait(self.z_walk, p.stop_policy, step_width=w, swing_speed=robot.swing_speed),
+            period=p.stop_period,
+        )
         cfg = self.wbc.config.update(q)
         self.targets = WbcTargets.hold(cfg)
         self.targets.torso_rotation = np.eye(3)

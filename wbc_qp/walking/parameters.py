@@ -55,23 +55,28 @@ class WalkingParameterError(ValueError):
     """A walk parameter is out of its allowed range; the message names it and the range."""
 
 
+def _number_pair(value: object) -> tuple[float, float] | None:
+    """``value`` as a pair of finite numbers (a tuple or list of two ints or floats, no bools),
+    else None."""
+    if not isinstance(value, tuple | list) or len(value) != 2:
+        return None
+    if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+        return None
+    a, b = float(value[0]), float(value[1])
+    return (a, b) if math.isfinite(a) and math.isfinite(b) else None
+
+
 def check_period_range(name: str, value: object, form: str = "(lo, hi)") -> tuple[float, float]:
     """``value`` as a (lo, hi) pair of multiples of the nominal period with 0 < lo <= 1 <= hi <= 5
     (``feedback_period_range`` or its CLI flag, ``name``, written ``form`` in the message), else
     :class:`WalkingParameterError`."""
-    ok = (
-        isinstance(value, tuple | list)
-        and len(value) == 2
-        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-        and all(math.isfinite(v) for v in value)
-        and 0.0 < value[0] <= 1.0 <= value[1] <= 5.0
-    )
-    if not ok:
+    pair = _number_pair(value)
+    if pair is None or not 0.0 < pair[0] <= 1.0 <= pair[1] <= 5.0:
         raise WalkingParameterError(
             f"{name} must be {form}, multiples of the nominal period with "
             f"0 < lo <= 1 <= hi <= 5 [-], got {value!r}"
         )
-    return float(value[0]), float(value[1])  # type: ignore[index]
+    return pair
 
 
 def check_number(
@@ -145,7 +150,15 @@ class WalkingParameters:
         ``settle_time`` [s] in ``home``; ``start_duration`` [s] of the double-support CoM shift,
         the last ``start_transfer`` [s] of which moves the ZMP onto the stance foot; ``stop`` (the
         stop step and ``hold_time`` [s] standing afterwards); ``stop_policy``;
-        ``stop_step_length`` [m] forward landing of the stop step (default d_ss + Δx).
+        ``stop_step_length`` [m] forward landing of the stop step (default d_ss + Δx);
+        ``stop_min_period`` [s] in [0, 5]: the stop step's period is max(T, ``stop_min_period``)
+        (:attr:`stop_period`; 0: the walk's period T, as in the thesis). Beyond the thesis: from
+        a fast gait the stop step at the walk's period lands hard. Measured on the bundled legs
+        (QP, measured velocity policy, 50 Hz feedback, Δx 0.2 m, stops after 6-14 steps): at
+        T = 0.5 s, r = 0.1 with the stop at 0.5 s, 9 of 15 walks fell in their stop step (the
+        landed foot bounced, contact was lost in the stop's double support and the CoM ran 12 cm
+        past its rest point), with 0.6 s 1 of 15, with 0.8 s none; at T = 0.6 s none fell either
+        way.
     Feedback stepping (beyond the thesis, issue 11)
         ``feedback_rate`` [Hz]: 0 plans each step once at its start (4.3.1.1); > 0 replans the
         current step during its single support at this rate from the measured CoM
@@ -282,6 +295,7 @@ class WalkingParameters:
     hold_time: float = 1.0
     stop_policy: str = "thesis"
     stop_step_length: float | None = None
+    stop_min_period: float = 0.8
 
     def __post_init__(self) -> None:
         if (
@@ -375,6 +389,7 @@ class WalkingParameters:
         check_number("hold_time", self.hold_time, 0.0, 30.0, "s")
         if self.stop_step_length is not None:
             check_number("stop_step_length", self.stop_step_length, -0.3, 0.6, "m")
+        check_number("stop_min_period", self.stop_min_period, 0.0, 5.0, "s")
         for name, allowed in (
             ("first_stance", SIDES),
             ("velocity_policy", ("thesis", "measured")),
@@ -429,18 +444,13 @@ class WalkingParameters:
         object.__setattr__(
             self, "speed_profile", tuple(zip(prof.times.tolist(), prof.speeds.tolist(), strict=True))
         )
-        b = self.speed_period_bounds
-        ok = isinstance(b, tuple | list) and len(b) == 2
-        if (
-            not ok
-            or not all(isinstance(v, int | float) and math.isfinite(v) for v in b)
-            or not (0.2 <= b[0] <= b[1] <= 5.0)
-        ):
+        b = _number_pair(self.speed_period_bounds)
+        if b is None or not (0.2 <= b[0] <= b[1] <= 5.0):
             raise WalkingParameterError(
                 f"speed_period_bounds must be (T_min, T_max) with 0.2 <= T_min <= T_max <= 5 [s], "
-                f"got {b!r}"
+                f"got {self.speed_period_bounds!r}"
             )
-        object.__setattr__(self, "speed_period_bounds", (float(b[0]), float(b[1])))
+        object.__setattr__(self, "speed_period_bounds", b)
         if self.feedback_rate > 0.0 or self.turn_per_step != 0.0 or not self.replan:
             raise WalkingParameterError(
                 "speed_profile needs feedback_rate 0, turn_per_step 0 and replan True (each step "
@@ -507,6 +517,11 @@ class WalkingParameters:
         if self.touchdown_min_fraction is not None:
             return self.touchdown_min_fraction
         return 0.3 if self.feedback_rate > 0.0 else 0.7
+
+    @property
+    def stop_period(self) -> float:
+        """The stop step's period max(T, ``stop_min_period``) [s]."""
+        return max(self.period, self.stop_min_period)
 
     @property
     def swing_duration(self) -> float:
