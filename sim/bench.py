@@ -27,7 +27,7 @@ from dataclasses import replace
 from typing import Any
 
 from sim.scenarios import Scenario, scenarios
-from sim.studies import Study, format_studies, studies
+from sim.studies import Study, controller_label, format_studies, studies
 
 __all__ = ["format_studies", "format_table", "run_bench", "run_rows", "run_scenario"]
 
@@ -126,10 +126,7 @@ def format_table(results: list[dict[str, Any]]) -> str:
     lines = [head, "|" + "---|" * 12]
     for r in results:
         p = r["parameters"]
-        ctrl = p["controller"] + (f"/{p['qp_solver']}" if p["controller"] == "qp" else "")
-        ctrl += "+zmp" if p.get("zmp_constraint") else ""
-        ctrl += "+fb" if p.get("feedback_rate") else ""
-        ctrl += "+ft" if p.get("feedback_rate") and p.get("feedback_free_time") else ""
+        ctrl = controller_label(p)
         if r["fell"]:
             fell = f"yes, {r['fall_time']:.2f} s ({r['fall_cause'].split(':')[0]})"
         else:

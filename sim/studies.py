@@ -47,6 +47,7 @@ __all__ = [
     "GaitGridStudy",
     "PushMapStudy",
     "StudyError",
+    "controller_label",
     "gait_grid_summary",
     "push_map_summary",
     "studies",
@@ -293,12 +294,21 @@ def _gait_record(row: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def controller_label(p: dict[str, Any]) -> str:
+    """The controller label of the bench tables (``qp/osqp+fb``) from a walk's parameters as a
+    dict (:meth:`WalkParameters.to_dict`, a result's ``parameters``): the controller, its QP
+    solver, ``+zmp`` with the ZMP constraint, ``+fb`` with feedback stepping and ``+ft`` with
+    its step time free."""
+    ctrl = p["controller"] + (f"/{p['qp_solver']}" if p["controller"] == "qp" else "")
+    ctrl += "+zmp" if p.get("zmp_constraint") else ""
+    if p.get("feedback_rate"):
+        ctrl += "+fb+ft" if p.get("feedback_free_time") else "+fb"
+    return ctrl
+
+
 def _variant(params: WalkParameters) -> str:
-    """The controller label of the bench table (``qp/osqp+fb``)."""
-    ctrl = params.controller + (f"/{params.qp_solver}" if params.controller == "qp" else "")
-    if not params.feedback_rate:
-        return ctrl
-    return ctrl + ("+fb+ft" if params.feedback_free_time else "+fb")
+    """The controller label of a study's walks (:func:`controller_label`)."""
+    return controller_label(params.to_dict())
 
 
 @dataclass(frozen=True)
