@@ -551,6 +551,7 @@ class WalkSimulation(PlantViews):
         metrics["replans_infeasible"] = int(ctrl.replans_infeasible)
         metrics["touchdown_replans"] = int(ctrl.touchdown_replans)
         metrics["touchdown_replans_infeasible"] = int(ctrl.touchdown_replans_infeasible)
+        metrics["edge_releases"] = int(ctrl.edge_releases)
         metrics.update(landing_errors(ctrl.step_records))
         sat = plant.effort_saturation()
         metrics["effort_saturation"] = sat

@@ -184,6 +184,10 @@ def test_ground_adaptation_parameters_are_checked() -> None:
     for bad in (0.0, 0.6, "0.1"):
         with pytest.raises(WalkingParameterError, match=r"ground_slope_limit .*\(0, 0.5\] rad"):
             WalkingParameters(ground_slope_limit=bad)  # type: ignore[arg-type]
+    for bad in (-0.01, 0.6, math.nan, True, "0.035"):
+        with pytest.raises(WalkingParameterError, match=r"edge_release_tilt .*\[0, 0.5\] rad"):
+            WalkingParameters(edge_release_tilt=bad)  # type: ignore[arg-type]
+    assert WalkingParameters(edge_release_tilt=0.0).edge_release_tilt == 0.0  # 0: off
 
 
 def test_ground_adaptation_settles_the_feet_onto_an_unknown_ramp() -> None:
@@ -365,3 +369,47 @@ def test_a_foot_settled_across_an_edge_is_not_taken_for_a_slope() -> None:
     for x, z, tilt in whole:
         assert z == pytest.approx(profile.height(x), abs=1.5e-3)
         assert tilt < 0.75
+
+
+def test_a_stance_foot_pivoting_on_an_edge_under_its_sole_is_released_onto_the_floor() -> None:
+    """The legs' left foot lands in step 3 with its toe on an unknown 2 cm step-up (the edge at
+    x = 1.04 m lies under its sole, 4.7 cm ahead of the ankle): in step 4 it bears the robot on
+    that edge. Held flat by the stance-ankle compensator, the robot turned back about the edge
+    (MuJoCo base pitch 24°), its CoM stalled, and it fell 0.16 s into step 5. Released
+    (``edge_release_tilt``), the foot turns heel down: from MuJoCo's contact list it rests on
+    both the floor and the step within 0.15 s of the single support's start, the base stays
+    within 8° of upright, and the walk stops standing."""
+    from sim.walk import WalkSimulation, walk_parameters
+
+    outcomes = {}
+    for tilt in (0.035, 0.0):
+        sim = WalkSimulation(
+            walk_parameters("legs", steps=7, terrain="step:0.02@1.04", ground_adaptation=True,
+                            edge_release_tilt=tilt)
+        )  # fmt: skip
+        m, d, c = sim.model, sim.data, sim.controller
+        gid = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in
+               ("floor", "terrain_0", "left_foot")}  # fmt: skip
+        bridged, pitch, t4 = [], 0.0, None
+        while sim.step():
+            if c.phase.single_support and c.step_index == 4:
+                t4 = c.step_t0 if t4 is None else t4
+                touching = set()
+                for con in d.contact[: d.ncon]:
+                    pair = {int(con.geom1), int(con.geom2)}
+                    if gid["left_foot"] in pair:
+                        touching |= pair
+                if {gid["floor"], gid["terrain_0"]} <= touching:
+                    bridged.append(float(d.time))
+                rot = d.xmat[sim.plant.base_id].reshape(3, 3)
+                pitch = max(pitch, abs(math.degrees(math.asin(float(rot[2, 0])))))
+        outcomes[tilt] = (sim.report(), bridged, pitch, t4)
+    report, bridged, pitch, t4 = outcomes[0.035]
+    assert not report.fell and report.stopped and report.steps_completed == 7
+    assert [s.get("edge_release", False) for s in report.steps[:7]] == [False] * 4 + [True] + [False] * 2
+    assert report.metrics["edge_releases"] == 1
+    assert bridged and bridged[0] - t4 < 0.15
+    assert pitch < 8.0
+    held, _, held_pitch, _ = outcomes[0.0]
+    assert held.fell and held.steps_completed == 5 and held_pitch > 15.0
+    assert held.metrics["edge_releases"] == 0

@@ -248,6 +248,10 @@ class WalkingController:
         #: Touchdown replans (on the landed foot) / those the later steps could not make up.
         self.touchdown_replans = 0
         self.touchdown_replans_infeasible = 0
+        #: Single supports in which the stance foot was released onto a ground edge under its
+        #: sole (ground_adaptation, _release_on_edge), and the index of the last such step.
+        self.edge_releases = 0
+        self._edge_released = -1
         #: Feedback checks of the capture point (replans are made only outside the dead zone).
         self.replan_checks = 0
         #: Dead zone (x, y) [m] of the capture-point error per stance foot (see _replan).
@@ -869,13 +873,7 @@ class WalkingController:
         if self._lowered:  # back on the ground: held where it is, not pressed further down
             self._feet_hold[side][2] = float(self._sole(i).translation[2])
             self._lowered = False
-        lx, ly = -float(w[4]) / fz, float(w[3]) / fz
-        r = self.robot.feet[side]
-        cx, cy = 0.5 * (r.x_max + r.x_min), 0.5 * (r.y_max + r.y_min)
-        hx, hy = 0.5 * (r.x_max - r.x_min), 0.5 * (r.y_max - r.y_min)
-        band = p.landing_cop_band
-        ex = max(abs(lx - cx) - band * hx, 0.0) * math.copysign(1.0, lx - cx)
-        ey = max(abs(ly - cy) - band * hy, 0.0) * math.copysign(1.0, ly - cy)
+        ex, ey = self._cop_beyond_band(side, w)
         k = p.landing_cop_rate
         name = "left_foot_rotation" if side == "left" else "right_foot_rotation"
         if ex == 0.0 and ey == 0.0:
@@ -896,6 +894,51 @@ class WalkingController:
         setattr(self.targets, name, rot)
         nx, ny, nz = rot[:, 2].tolist()
         self._ground_normal[side] = (nx, ny, nz)
+
+    def _cop_beyond_band(self, side: str, wrench: np.ndarray) -> tuple[float, float]:
+        """How far [m] (signed, sole frame x and y) the centre of pressure of ``side``'s sole
+        wrench (normal force above ``contact_threshold``) lies beyond ``landing_cop_band``
+        times the sole's half-length and half-width from its centre; (0, 0) inside."""
+        fz = float(wrench[2])
+        lx, ly = -float(wrench[4]) / fz, float(wrench[3]) / fz
+        r = self.robot.feet[side]
+        cx, cy = 0.5 * (r.x_max + r.x_min), 0.5 * (r.y_max + r.y_min)
+        hx, hy = 0.5 * (r.x_max - r.x_min), 0.5 * (r.y_max - r.y_min)
+        band = self.params.landing_cop_band
+        ex = max(abs(lx - cx) - band * hx, 0.0) * math.copysign(1.0, lx - cx)
+        ey = max(abs(ly - cy) - band * hy, 0.0) * math.copysign(1.0, ly - cy)
+        return ex, ey
+
+    def _release_on_edge(self, meas: Measurement) -> None:
+        """Unknown ground, single support: a loaded stance foot (normal force above
+        ``touchdown_force``) whose measured sole has tilted more than ``edge_release_tilt``
+        from its held ground normal while its centre of pressure lies inside
+        ``landing_cop_band`` pivots on a ground edge under its sole (a foot flat on the ground
+        can only roll about its own edge, its CoP then on that edge). From then on, for the rest
+        of the step and while the CoP stays inside the band, the held normal that the
+        stance-ankle compensator (4.14) aims the sole at is the measured one: the ankle lets the
+        foot turn onto the lower ground beyond the edge (heel down across a step-up's edge, toe
+        down across a step-down's), where held flat the robot turned about the edge instead
+        (beyond the thesis). The step record's ``edge_release`` marks such a step."""
+        side = self.stance
+        i = SIDES.index(side)
+        w = meas.foot_wrenches[i]
+        fz = float(w[2])
+        p = self.params
+        if fz <= p.touchdown_force:
+            return
+        if self._cop_beyond_band(side, w) != (0.0, 0.0):
+            return  # the CoP on (near) the sole's own edge: the compensator holds the foot
+        zx, zy, zz = self._sole(i).rotation[:, 2].tolist()
+        if self._edge_released != self.step_index:
+            normal = self._ground_normal[side]
+            nx, ny, nz = (0.0, 0.0, 1.0) if normal is None else normal
+            if zx * nx + zy * ny + zz * nz >= math.cos(p.edge_release_tilt):
+                return
+            self._edge_released = self.step_index
+            self.edge_releases += 1
+            self.step_records[-1]["edge_release"] = True
+        self._ground_normal[side] = (zx, zy, zz)
 
     def _finish(self) -> JointCommand:
         self.phase = Phase.ENDED
@@ -1048,6 +1091,8 @@ class WalkingController:
                 swing_pos[2] -= v_down * (t - self.touchdown_time)
                 sv = sv.copy()
                 sv[0, 2] = -v_down
+            if p.ground_adaptation and p.edge_release_tilt > 0.0 and not self.turning:
+                self._release_on_edge(meas)
             (tg.right_foot_position if swing_name == "right" else tg.left_foot_position)[:] = swing_pos
             tg.swing_velocity[0:3] = sv[0]
             self._soften(swing_name, t >= self.touchdown_time - p.landing_lead)

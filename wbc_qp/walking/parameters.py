@@ -213,7 +213,17 @@ class WalkingParameters:
         unless that is tilted beyond ``ground_slope_limit`` [rad] from the vertical, in (0, 0.5],
         default 0.1: such a foot rests across an edge (its heel on a plate, its toe on the floor),
         not on a slope (taken as the ground ahead, the legs' next swing off a 2 cm plate landed
-        6° toe-down on the floor and the walk fell in step 8).
+        6° toe-down on the floor and the walk fell in step 8). In the single support a loaded
+        stance foot whose measured sole tilts more than ``edge_release_tilt`` [rad], in [0, 0.5],
+        default 0.035 (2°, 0: off), from its held normal while its CoP stays inside
+        ``landing_cop_band`` pivots on a ground edge under its sole (a flat foot can only roll
+        about its own edge, its CoP there): the stance-ankle compensator then follows the
+        measured sole for the rest of the step (while the CoP stays inside) instead of holding
+        the held tilt, so the foot settles onto the lower ground beyond the edge (heel down
+        across a step-up's edge, toe down across a step-down's) and the body is not tipped
+        about the edge with the foot held flat (the legs' foot landed with its toe on a 2 cm
+        step-up, its CoP pinned at the step's edge 2 cm ahead of the reference ZMP: the robot
+        rotated 11° back about that edge, the CoM stalled and the walk fell in step 5).
         With ``feedback_rate`` > 0 the replans retarget the swing from its commanded state (on
         that faster xy clock) to the same landing height and apex.
         Off: the thesis' level ground.
@@ -288,6 +298,7 @@ class WalkingParameters:
     landing_cop_rate: float = 20.0
     landing_cop_band: float = 0.7
     ground_slope_limit: float = 0.1
+    edge_release_tilt: float = 0.035
     settle_time: float = 0.3
     start_duration: float = 1.0
     start_transfer: float = 0.3
@@ -383,6 +394,7 @@ class WalkingParameters:
         check_number("landing_cop_rate", self.landing_cop_rate, 0.0, 200.0, "rad/(m s)")
         check_number("landing_cop_band", self.landing_cop_band, 0.0, 1.0, open_low=True)
         check_number("ground_slope_limit", self.ground_slope_limit, 0.0, 0.5, "rad", open_low=True)
+        check_number("edge_release_tilt", self.edge_release_tilt, 0.0, 0.5, "rad")
         check_number("settle_time", self.settle_time, 0.0, 10.0, "s")
         check_number("start_duration", self.start_duration, 0.2, 10.0, "s")
         check_number("start_transfer", self.start_transfer, 0.0, self.start_duration, "s", open_low=True)
