@@ -307,6 +307,11 @@ class WalkReport:
             f"p90 {f('tick_us_p90', 1.0, '.0f')} µs; QP fallbacks {m.get('qp_fallbacks', 0)}",
             f"  effort at limit      {effort_line(m.get('effort_saturation') or {})}",
         ]
+        if p.ground_adaptation:
+            rows.append(
+                f"  unknown ground       edge releases {m.get('edge_releases', 0)} (stance feet let "
+                "turn onto the ground beyond an edge under the sole: edge_release_tilt)"
+            )
         if p.turn_per_step != 0.0 and "final_feet_yaw" in m:
             cl, cr = (math.degrees(v) for v in m["commanded_feet_yaw"])
             rows.append(

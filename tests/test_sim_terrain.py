@@ -408,6 +408,7 @@ def test_a_stance_foot_pivoting_on_an_edge_under_its_sole_is_released_onto_the_f
     assert not report.fell and report.stopped and report.steps_completed == 7
     assert [s.get("edge_release", False) for s in report.steps[:7]] == [False] * 4 + [True] + [False] * 2
     assert report.metrics["edge_releases"] == 1
+    assert "edge releases 1 " in report.format()  # counted and printed
     assert bridged and bridged[0] - t4 < 0.15
     assert pitch < 8.0
     held, _, held_pitch, _ = outcomes[0.0]
