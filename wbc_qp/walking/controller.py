@@ -856,7 +856,9 @@ class WalkingController:
           edge, whatever the load), so its measured rotation and height are the ground's; they
           become the held pose. (The rotation measured at the first contact is not: it carries
           the swing's pitch error, 2-4 deg on Talos at 0.3 m steps, which held as the ground's
-          tilt leaned the robot about its next stance ankle.)"""
+          tilt leaned the robot about its next stance ankle.) A ground edge under the sole,
+          the CoP pinned on it inside the band, is not told apart here: the foot is taken as
+          resting flat, and :meth:`_release_on_edge` lets it turn in the single support."""
         side = _other(self.stance)
         i = SIDES.index(side)
         w = meas.foot_wrenches[i]
@@ -909,7 +911,7 @@ class WalkingController:
         ey = max(abs(ly - cy) - band * hy, 0.0) * math.copysign(1.0, ly - cy)
         return ex, ey
 
-    def _release_on_edge(self, meas: Measurement) -> None:
+    def _release_on_edge(self, meas: Measurement, rotation: list[list[float]]) -> None:
         """Unknown ground, single support: a loaded stance foot (normal force above
         ``touchdown_force``) whose measured sole has tilted more than ``edge_release_tilt``
         from its held ground normal while its centre of pressure lies inside
@@ -919,7 +921,8 @@ class WalkingController:
         stance-ankle compensator (4.14) aims the sole at is the measured one: the ankle lets the
         foot turn onto the lower ground beyond the edge (heel down across a step-up's edge, toe
         down across a step-down's), where held flat the robot turned about the edge instead
-        (beyond the thesis). The step record's ``edge_release`` marks such a step."""
+        (beyond the thesis). The step record's ``edge_release`` marks such a step. ``rotation``:
+        the stance sole's measured rotation as nested lists (:meth:`_soles_floats` of the tick)."""
         side = self.stance
         i = SIDES.index(side)
         w = meas.foot_wrenches[i]
@@ -929,7 +932,7 @@ class WalkingController:
             return
         if self._cop_beyond_band(side, w) != (0.0, 0.0):
             return  # the CoP on (near) the sole's own edge: the compensator holds the foot
-        zx, zy, zz = self._sole(i).rotation[:, 2].tolist()
+        zx, zy, zz = rotation[0][2], rotation[1][2], rotation[2][2]
         if self._edge_released != self.step_index:
             normal = self._ground_normal[side]
             nx, ny, nz = (0.0, 0.0, 1.0) if normal is None else normal
@@ -1092,7 +1095,7 @@ class WalkingController:
                 sv = sv.copy()
                 sv[0, 2] = -v_down
             if p.ground_adaptation and p.edge_release_tilt > 0.0 and not self.turning:
-                self._release_on_edge(meas)
+                self._release_on_edge(meas, soles[SIDES.index(support)][0])
             (tg.right_foot_position if swing_name == "right" else tg.left_foot_position)[:] = swing_pos
             tg.swing_velocity[0:3] = sv[0]
             self._soften(swing_name, t >= self.touchdown_time - p.landing_lead)

@@ -222,8 +222,9 @@ class WalkingParameters:
         the held tilt, so the foot settles onto the lower ground beyond the edge (heel down
         across a step-up's edge, toe down across a step-down's) and the body is not tipped
         about the edge with the foot held flat (the legs' foot landed with its toe on a 2 cm
-        step-up, its CoP pinned at the step's edge 2 cm ahead of the reference ZMP: the robot
-        rotated 11° back about that edge, the CoM stalled and the walk fell in step 5).
+        step-up, its CoP pinned at the step's edge 2 cm ahead of the reference ZMP: held flat,
+        the foot turned 11° heel down with the robot about that edge, the base pitched up to 24°
+        back, the CoM stalled and the walk fell early in step 5).
         With ``feedback_rate`` > 0 the replans retarget the swing from its commanded state (on
         that faster xy clock) to the same landing height and apex.
         Off: the thesis' level ground.
