@@ -13,9 +13,10 @@ name           walks (full; ``--quick``)                                    figu
                ±x, ±y x {early, mid, late single support (0.2, 0.5, 0.8),  fell, per direction x
                double support (0.5)} x 150..400 N step 50 (quick: +x, +y    phase (a scan: "> max"
                x mid x 200, 300, 400 N); feedback stepping off (``qp``),    when none fell); per
-               at 50 Hz (``qp+fb``) and at 50 Hz with the step time free    axis the smallest one
-               (``qp+fb+ft``, ``feedback_free_time``): 288 walks (quick 18)
-                                                                            as an impulse [N s] vs
+               at 50 Hz (``qp+fb``), at 50 Hz with the step time free       axis the smallest one
+               (``qp+fb+ft``, ``feedback_free_time``) and free only when    as an impulse [N s] vs
+               the fixed-time plan is infeasible (``qp+fb+fti``): 384
+               walks (quick 24)
                                                                             issue 11's 30 / 25,
                                                                             each next to its LIPM
                                                                             capture bound
@@ -297,12 +298,13 @@ def _gait_record(row: dict[str, Any]) -> dict[str, Any]:
 def controller_label(p: dict[str, Any]) -> str:
     """The controller label of the bench tables (``qp/osqp+fb``) from a walk's parameters as a
     dict (:meth:`WalkParameters.to_dict`, a result's ``parameters``): the controller, its QP
-    solver, ``+zmp`` with the ZMP constraint, ``+fb`` with feedback stepping and ``+ft`` with
-    its step time free."""
+    solver, ``+zmp`` with the ZMP constraint, ``+fb`` with feedback stepping, ``+ft`` with
+    its step time free and ``+fti`` with it free only when the fixed-time plan is infeasible."""
     ctrl = p["controller"] + (f"/{p['qp_solver']}" if p["controller"] == "qp" else "")
     ctrl += "+zmp" if p.get("zmp_constraint") else ""
     if p.get("feedback_rate"):
-        ctrl += "+fb+ft" if p.get("feedback_free_time") else "+fb"
+        free = p.get("feedback_free_time")
+        ctrl += "+fb+fti" if free == "infeasible" else "+fb+ft" if free else "+fb"
     return ctrl
 
 
@@ -356,9 +358,11 @@ class PushMapStudy:
     def description(self) -> str:
         rate = self.params.feedback_rate
         fb = f"feedback stepping {rate:g} Hz" if rate else "feedback stepping off"
-        if rate and self.params.feedback_free_time:
+        free = self.params.feedback_free_time
+        if rate and free:
             lo, hi = self.params.feedback_period_range
             fb += f", step time free ({lo:g}-{hi:g} T)"
+            fb += " when the fixed-time plan is infeasible" if free == "infeasible" else ""
         return f"push map: {self.duration:g} s pushes in step {self.step} of {self.params.steps}, {fb}"
 
     def runs(self) -> list[Run]:
@@ -557,7 +561,7 @@ def studies(quick: bool = False, base: WalkParameters | None = None) -> list[Stu
     rows: list[Study] = [
         PushMapStudy(replace(push_base, feedback_rate=rate, feedback_free_time=free), dirs, phases,
                      forces, step=2)
-        for rate, free in ((0.0, False), (50.0, False), (50.0, True))
+        for rate, free in ((0.0, False), (50.0, False), (50.0, True), (50.0, "infeasible"))
     ]  # fmt: skip
     gait = replace(
         base,

@@ -307,6 +307,22 @@ class WalkReport:
             f"p90 {f('tick_us_p90', 1.0, '.0f')} µs; QP fallbacks {m.get('qp_fallbacks', 0)}",
             f"  effort at limit      {effort_line(m.get('effort_saturation') or {})}",
         ]
+        if p.feedback_rate > 0.0:
+            ft = p.feedback_free_time
+            lo, hi = p.feedback_period_range
+            timing = (
+                f"step time free ({lo:g}-{hi:g} T)"
+                if ft is True
+                else f"step time free ({lo:g}-{hi:g} T) only when infeasible: "
+                f"{m.get('retimed_replans', 0)} replans retimed"
+                if ft == "infeasible"
+                else "step time fixed"
+            )
+            rows.append(
+                f"  feedback stepping    {p.feedback_rate:g} Hz: {m.get('replans', 0)} replans "
+                f"({m.get('replans_infeasible', 0)} infeasible), {m.get('touchdown_replans', 0)} "
+                f"at touchdown ({m.get('touchdown_replans_infeasible', 0)} infeasible); {timing}"
+            )
         if p.ground_adaptation:
             rows.append(
                 f"  unknown ground       edge releases {m.get('edge_releases', 0)} (stance feet let "
@@ -556,6 +572,7 @@ class WalkSimulation(PlantViews):
         metrics["replans_infeasible"] = int(ctrl.replans_infeasible)
         metrics["touchdown_replans"] = int(ctrl.touchdown_replans)
         metrics["touchdown_replans_infeasible"] = int(ctrl.touchdown_replans_infeasible)
+        metrics["retimed_replans"] = int(ctrl.retimed_replans)
         metrics["edge_releases"] = int(ctrl.edge_releases)
         metrics.update(landing_errors(ctrl.step_records))
         sat = plant.effort_saturation()
@@ -740,7 +757,7 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         "terrain": args.terrain,
         "ground_adaptation": args.ground_adaptation,
         "feedback_rate": args.feedback_rate,
-        "feedback_free_time": args.feedback_free_time,
+        "feedback_free_time": _FREE_TIME[args.feedback_free_time],
         "feedback_period_range": args.feedback_period_range,
         "base_angular_velocity": args.base_angular_velocity,
         "speed_profile": args.speed_profile,
@@ -906,8 +923,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "(0: once per step, the thesis; experimental)",
     )  # fmt: skip
     p.add_argument(
-        "--feedback-free-time", action="store_true",
-        help="with --feedback-rate: replan the remaining step time too",
+        "--feedback-free-time", nargs="?", const="always", default=None,
+        choices=("always", "infeasible"), metavar="WHEN",
+        help="with --feedback-rate: replan the remaining step time too, at every replan "
+        "(always, the default WHEN) or only when the fixed-time plan is infeasible (infeasible)",
     )  # fmt: skip
     p.add_argument(
         "--feedback-period-range", type=period_range_arg, default=WalkParameters.feedback_period_range,
@@ -935,6 +954,10 @@ def _cruise_arg(text: str) -> float | None:
         raise argparse.ArgumentTypeError(
             f"--swing-cruise must be 'auto' or a number in [0, {MAX_CRUISE:g}], got {text!r}"
         ) from None
+
+
+#: ``--feedback-free-time [WHEN]`` as the ``feedback_free_time`` parameter.
+_FREE_TIME: dict[str | None, bool | str] = {None: False, "always": True, "infeasible": "infeasible"}
 
 
 def period_range_arg(text: str) -> tuple[float, float]:

@@ -126,6 +126,7 @@ FLAGS = [
     Flag(*WALK, "--imu-noise", 1, ("-0.01", "0.2")),
     Flag(*WALK, "--terrain", 1, ("x", "plate:abc@1", "plate:0.02", "ramp:90deg@1"), numeric=False),
     Flag(*WALK, "--feedback-rate", 1, ("-1", "1001")),
+    Flag(*WALK, "--feedback-free-time", 1, ("sometimes", "Always", "1"), numeric=False),
     Flag(
         *WALK,
         "--feedback-period-range",

@@ -240,12 +240,21 @@ def test_study_rows_table_and_bad_input() -> None:
     from sim.studies import GaitGridStudy, PushMapStudy, StudyError, studies
 
     full, quick = studies(), studies(quick=True)
-    assert [s.name for s in full] == ["push_map", "push_map", "push_map", "gait_grid"]
-    assert [s.variant for s in full] == ["qp/osqp", "qp/osqp+fb", "qp/osqp+fb+ft", "qp/osqp+fb"]
-    push, push_fb, push_ft, gait = full
-    assert len(push.runs()) == 4 * 4 * 6 and len(push_fb.runs()) == len(push_ft.runs()) == 96
+    assert [s.name for s in full] == ["push_map"] * 4 + ["gait_grid"]
+    assert [s.variant for s in full] == [
+        "qp/osqp", "qp/osqp+fb", "qp/osqp+fb+ft", "qp/osqp+fb+fti", "qp/osqp+fb"
+    ]  # fmt: skip
+    push, push_fb, push_ft, push_fti, gait = full
+    assert len(push.runs()) == 4 * 4 * 6
+    assert len(push_fb.runs()) == len(push_ft.runs()) == len(push_fti.runs()) == 96
     assert replace(push_ft.params, feedback_free_time=False) == push_fb.params
-    assert push_ft.params.feedback_free_time and "step time free (0.8-1.5 T)" in push_ft.description
+    assert replace(push_fti.params, feedback_free_time=False) == push_fb.params
+    assert push_ft.params.feedback_free_time is True
+    assert push_ft.description.endswith("step time free (0.8-1.5 T)")
+    assert push_fti.params.feedback_free_time == "infeasible"
+    assert push_fti.description.endswith(
+        "step time free (0.8-1.5 T) when the fixed-time plan is infeasible"
+    )
     assert push.forces == (150.0, 200.0, 250.0, 300.0, 350.0, 400.0)
     pushes = {(r.push.direction, r.push.support, r.push.phase) for r in push.runs()}
     assert len(pushes) == 16 and ("-y", "double", 0.5) in pushes and ("x", "single", 0.2) in pushes
@@ -255,7 +264,7 @@ def test_study_rows_table_and_bad_input() -> None:
     assert len(gait.runs()) == 54 and len({r.key for r in gait.runs()}) == 54
     g = gait.params
     assert (g.velocity_policy, g.feedback_rate, g.steps, g.controller) == ("measured", 50.0, 60, "qp")
-    assert [len(s.runs()) for s in quick] == [6, 6, 6, 3] and quick[3].params.steps == 10
+    assert [len(s.runs()) for s in quick] == [6, 6, 6, 6, 3] and quick[4].params.steps == 10
     base = WalkParameters(steps=2)
     with pytest.raises(StudyError, match="directions"):
         PushMapStudy(base, ("z",), ("mid",), (100.0,))

@@ -45,6 +45,9 @@ def test_feedback_stepping_parameters_are_checked() -> None:
         ({"feedback_rate": 2000.0}, "feedback_rate"),
         ({"feedback_rate": 50.0, "replan": False}, "feedback_rate"),
         ({"feedback_free_time": 1}, "feedback_free_time"),
+        ({"feedback_free_time": "always"}, "feedback_free_time"),
+        ({"feedback_free_time": "Infeasible"}, "feedback_free_time"),
+        ({"feedback_free_time": None}, "feedback_free_time"),
     ):
         with pytest.raises(WalkParameterError, match=name):
             WalkParameters(**kw)

@@ -264,10 +264,10 @@ def test_feedback_tilt_trigger_is_checked() -> None:
             walk_parameters("legs", feedback_tilt_trigger=bad)
 
 
-def timed_push_walk(free_time: bool):
+def timed_push_walk(free_time: bool | str, calls: list | None = None):
     """Talos, 4 steps, QP, 50 Hz, 300 N for 0.1 s in +x in the middle of step 2's single support,
     with the remaining step time replanned (``free_time``) or kept; the period of every free-time
-    replan."""
+    replan, and in ``calls`` every mid-step replan as (t [s], free_time, feasible, period [s])."""
     params = walk_parameters("talos", steps=4, feedback_rate=50.0, feedback_free_time=free_time)
     ps = PushSimulation(params, Push(300.0, "x", 0.1, 2, 0.5, "single"))
     ctrl = ps.walk.controller
@@ -279,6 +279,8 @@ def timed_push_walk(free_time: bool):
         plan = original(*args, **kw)
         if kw.get("free_time"):
             periods.append(plan.period)
+        if calls is not None and kw.get("landing") is None:  # (not the touchdown replans)
+            calls.append((args[0], bool(kw.get("free_time")), plan.feasible, plan.period))
         return plan
 
     replanner.replan = spy
@@ -302,6 +304,37 @@ def test_free_step_time_keeps_the_period_range_and_talos_survives_a_push_fixed_t
     starts = [r["t0"] for r in res.report.steps]
     for a, b in itertools.pairwise(starts):
         assert lo * T - 2e-3 <= b - a <= hi * T + 2e-3
+
+
+def test_step_time_freed_only_for_infeasible_replans_walks_the_push_fixed_time_falls() -> None:
+    calls: list = []
+    res, ctrl, periods = timed_push_walk("infeasible", calls)
+    T = ctrl.walk_gait.period
+    lo, hi = ctrl.params.feedback_period_range
+    # MuJoCo's outcome: the push that the fixed-time walk falls from (test above) is walked.
+    assert res.applied and res.survived and res.report.steps_completed == 4
+    fixed = [c for c in calls if not c[1]]
+    free = [c for c in calls if c[1]]
+    assert fixed and free
+    # Each free-time solve follows, at the same instant, a fixed-time one that was infeasible,
+    # and every infeasible fixed-time plan was solved again; before the push none was.
+    for i, (t, is_free, _, _) in enumerate(calls):
+        if is_free:
+            assert i > 0 and calls[i - 1][0] == t and not calls[i - 1][1] and not calls[i - 1][2]
+        elif not calls[i][2]:
+            assert i + 1 < len(calls) and calls[i + 1][0] == t and calls[i + 1][1]
+    assert min(t for t, *_ in free) >= res.push_start - 1e-9
+    # Until the first retime the steps keep the nominal period (later fixed-time replans keep
+    # their step's touchdown, which a retime may have moved).
+    first = min(t for t, *_ in free)
+    assert all(p == pytest.approx(T, abs=1e-9) for t, _, _, p in fixed if t < first)
+    assert periods and min(periods) >= lo * T - 1e-9 and max(periods) <= hi * T + 1e-9
+    # Counted: in the controller, the step records, the metrics and the report.
+    n = len(free)
+    assert ctrl.retimed_replans == n == res.report.metrics["retimed_replans"]
+    assert sum(r.get("retimed_replans", 0) for r in res.report.steps) == n
+    assert ctrl.replans == len(fixed)
+    assert f"only when infeasible: {n} replans retimed" in res.report.format()
 
 
 def test_feedback_period_range_is_checked() -> None:

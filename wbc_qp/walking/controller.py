@@ -245,6 +245,9 @@ class WalkingController:
         #: Replans made / replans whose plan could not meet the boundedness condition in bounds.
         self.replans = 0
         self.replans_infeasible = 0
+        #: Replans solved again with the step time free because their fixed-time plan was
+        #: infeasible (``feedback_free_time="infeasible"``; counted in ``replans`` once).
+        self.retimed_replans = 0
         #: Touchdown replans (on the landed foot) / those the later steps could not make up.
         self.touchdown_replans = 0
         self.touchdown_replans_infeasible = 0
@@ -685,8 +688,11 @@ class WalkingController:
     def _replan(self, t: float, com: np.ndarray, vcom: np.ndarray) -> None:
         """Feedback stepping: the rest of the current step replanned when the measured capture
         point leaves the dead zone that the stance ankle handles (the landing, and with
-        ``feedback_free_time`` the touchdown time; the swing retargeted from its reference's
-        position, velocity and acceleration now).
+        ``feedback_free_time`` True the touchdown time; the swing retargeted from its reference's
+        position, velocity and acceleration now). With ``feedback_free_time="infeasible"`` the
+        touchdown time stays unless the fixed-time plan is infeasible, that is, no landing
+        within the stepping limits meets the boundedness condition (2.16); that replan is solved
+        again with the time free and counted (:attr:`retimed_replans`).
 
         The stabilizer (4.10) tracks the reference CoM by moving the ZMP inside the stance foot
         (the ankle strategy). A ZMP offset δ held over the remaining single support τ moves the
@@ -721,12 +727,17 @@ class WalkingController:
             wp, wv, wa = self.swing.evaluate(self._warped_swing_time(t))
             sp, sv, sa = sp.copy(), sv.copy(), sa.copy()
             sp[0, :2], sv[0, :2], sa[0, :2] = wp[0, :2], wv[0, :2], wa[0, :2]
-        plan = self._replanner.replan(
+        args = (
             t, pos, vel, self.reference.zmp(t)[0], self._stance_zmp, self.stance, remaining,
             t - self.step_t0, sp[0], sv[0], sa[0],
-            free_time=self.params.feedback_free_time, landing_height=self._land_z,
-            swing_height=self._swing_h,
         )  # fmt: skip
+        free = self.params.feedback_free_time
+        kw = {"landing_height": self._land_z, "swing_height": self._swing_h}
+        plan = self._replanner.replan(*args, free_time=free is True, **kw)
+        retimed = free == "infeasible" and not plan.feasible
+        if retimed:  # the fixed-time plan cannot capture the state: solve it with τ free
+            plan = self._replanner.replan(*args, free_time=True, **kw)
+            self.retimed_replans += 1
         self.replans += 1
         if not plan.feasible:
             self.replans_infeasible += 1
@@ -736,6 +747,8 @@ class WalkingController:
         self.step_end = self.step_t0 + plan.period
         rec = self.step_records[-1]
         rec["replans"] = rec.get("replans", 0) + 1
+        if retimed:
+            rec["retimed_replans"] = rec.get("retimed_replans", 0) + 1
         rec["replanned_landing"] = [float(v) for v in plan.landing[:2]]
         rec["feasible"] = bool(rec["feasible"] and plan.feasible)
 

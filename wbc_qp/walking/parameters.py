@@ -165,11 +165,15 @@ class WalkingParameters:
         (:class:`lipm_opt.feedback.Replanner`: the landing within the robot's stepping limits,
         recovery over several steps when one cannot capture the state, the swing retargeted;
         each touchdown replans the double support on the landed foot);
-        ``feedback_free_time`` replans the remaining step time too, the step period within
+        ``feedback_free_time`` True replans the remaining step time too, the step period within
         ``feedback_period_range`` (lo, hi) times the nominal period T [-] (0 < lo <= 1 <= hi <= 5;
         intersected with the robot's stepping limits; default (0.8, 1.5): a step may end up to
         0.2 T earlier or 0.5 T later than planned; within only the robots' own bounds, T_min
-        0.3 s, Talos' push map was worse than with the time fixed, README); ``feedback_deadband`` in
+        0.3 s, Talos' push map was worse than with the time fixed, README); ``"infeasible"``
+        keeps the touchdown time and frees it, within the same range, only for a replan whose
+        fixed-time plan is infeasible (no landing within the stepping limits meets the
+        boundedness condition 2.16), counted as ``retimed_replans`` (README: the gait grid walks
+        as with the time fixed, and Talos' x pushes as with it free); ``feedback_deadband`` in
         [0, 1]: a replan is made only when the measured capture point leaves the reference's by
         more than this fraction of the stance foot's half-length (x) / half-width (y) times
         1 - e^{-ωτ} (τ the remaining single support): the error the stabilizer's ankle strategy
@@ -256,7 +260,7 @@ class WalkingParameters:
     n_preview: int = _GAIT.n_preview
     turn_per_step: float = 0.0
     feedback_rate: float = 0.0
-    feedback_free_time: bool = False
+    feedback_free_time: bool | str = False
     feedback_period_range: tuple[float, float] = (0.8, 1.5)
     feedback_deadband: float = 0.8
     feedback_tilt_trigger: float = 0.0
@@ -376,9 +380,10 @@ class WalkingParameters:
                 "feedback_rate must be 0 with replan False or a turning walk (feedback stepping "
                 f"plans straight steps), got {self.feedback_rate!r}"
             )
-        if not isinstance(self.feedback_free_time, bool):
+        ft = self.feedback_free_time
+        if not (isinstance(ft, bool) or (isinstance(ft, str) and ft == "infeasible")):
             raise WalkingParameterError(
-                f"feedback_free_time must be True or False, got {self.feedback_free_time!r}"
+                f"feedback_free_time must be True, False or 'infeasible', got {ft!r}"
             )
         fr = check_period_range("feedback_period_range", self.feedback_period_range)
         object.__setattr__(self, "feedback_period_range", fr)
