@@ -358,11 +358,8 @@ class PushMapStudy:
     def description(self) -> str:
         rate = self.params.feedback_rate
         fb = f"feedback stepping {rate:g} Hz" if rate else "feedback stepping off"
-        free = self.params.feedback_free_time
-        if rate and free:
-            lo, hi = self.params.feedback_period_range
-            fb += f", step time free ({lo:g}-{hi:g} T)"
-            fb += " when the fixed-time plan is infeasible" if free == "infeasible" else ""
+        if rate and self.params.feedback_free_time:
+            fb += f", {self.params.feedback_timing()}"
         return f"push map: {self.duration:g} s pushes in step {self.step} of {self.params.steps}, {fb}"
 
     def runs(self) -> list[Run]:

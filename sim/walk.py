@@ -308,16 +308,9 @@ class WalkReport:
             f"  effort at limit      {effort_line(m.get('effort_saturation') or {})}",
         ]
         if p.feedback_rate > 0.0:
-            ft = p.feedback_free_time
-            lo, hi = p.feedback_period_range
-            timing = (
-                f"step time free ({lo:g}-{hi:g} T)"
-                if ft is True
-                else f"step time free ({lo:g}-{hi:g} T) only when infeasible: "
-                f"{m.get('retimed_replans', 0)} replans retimed"
-                if ft == "infeasible"
-                else "step time fixed"
-            )
+            timing = p.feedback_timing()
+            if p.feedback_free_time == "infeasible":
+                timing += f": {m.get('retimed_replans', 0)} replans retimed"
             rows.append(
                 f"  feedback stepping    {p.feedback_rate:g} Hz: {m.get('replans', 0)} replans "
                 f"({m.get('replans_infeasible', 0)} infeasible), {m.get('touchdown_replans', 0)} "

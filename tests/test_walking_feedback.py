@@ -334,7 +334,7 @@ def test_step_time_freed_only_for_infeasible_replans_walks_the_push_fixed_time_f
     assert ctrl.retimed_replans == n == res.report.metrics["retimed_replans"]
     assert sum(r.get("retimed_replans", 0) for r in res.report.steps) == n
     assert ctrl.replans == len(fixed)
-    assert f"only when infeasible: {n} replans retimed" in res.report.format()
+    assert f"when the fixed-time plan is infeasible: {n} replans retimed" in res.report.format()
 
 
 def test_feedback_period_range_is_checked() -> None:

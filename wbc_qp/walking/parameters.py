@@ -475,6 +475,16 @@ class WalkingParameters:
                 f"is timed at its start), got {sp!r}"
             )
 
+    def feedback_timing(self) -> str:
+        """The feedback replans' step timing in words (``feedback_free_time`` and
+        ``feedback_period_range``), for reports and study descriptions."""
+        free = self.feedback_free_time
+        if free is False:
+            return "step time fixed"
+        lo, hi = self.feedback_period_range
+        text = f"step time free ({lo:g}-{hi:g} T)"
+        return text + " when the fixed-time plan is infeasible" if free == "infeasible" else text
+
     def gait(
         self,
         com_height: float,
