@@ -52,7 +52,16 @@ import mujoco
 import numpy as np
 
 from sim.cli import number_arg
-from sim.walk import MAX_STEPS, WalkParameters, WalkReport, WalkSimulation
+from sim.walk import (
+    MAX_STEPS,
+    WalkParameters,
+    WalkReport,
+    WalkSimulation,
+    add_feedback_arguments,
+    feedback_arguments,
+    feedback_flags,
+    feedback_line,
+)
 from wbc_qp.walking import Phase
 
 __all__ = [
@@ -463,11 +472,13 @@ def run_grid(
     """The search of every grid cell on the sweep runner; (results in cell order, wall [s]).
 
     ``cfg`` holds ``steps``, ``step``, ``phase``, ``duration`` [s], ``max_force``, ``resolution`` [N]
-    and optionally ``robot`` (default ``"legs"``). The cells' bisections advance together in
-    rounds: each round is one :func:`sim.sweep.runner.run_sweep` of every open cell's next walk
-    (``workers`` processes of the local pool, or ``dask``), so the grid runs the same walks as the
-    serial :func:`search_max_force` of each cell. With ``out`` (a ``.jsonl`` results file) every
-    walk is appended as it finishes and a re-run skips the walks already there (resume).
+    and optionally ``robot`` (default ``"legs"``) and ``feedback`` (the feedback-stepping
+    :class:`~sim.walk.WalkParameters` fields of every walk, default none). The cells'
+    bisections advance together in rounds: each round is one :func:`sim.sweep.runner.run_sweep`
+    of every open cell's next walk (``workers`` processes of the local pool, or ``dask``), so
+    the grid runs the same walks as the serial :func:`search_max_force` of each cell. With
+    ``out`` (a ``.jsonl`` results file) every walk is appended as it finishes and a re-run
+    skips the walks already there (resume).
     """
     from sim.sweep.runner import run_sweep
     from sim.sweep.spec import Run, run_key
@@ -477,7 +488,9 @@ def run_grid(
     spec = {"name": "push grid", "hash": run_key({"cfg": cfg, "cells": cells})}
     searches: list[tuple[WalkParameters, Push, _Bisection]] = []
     for controller, policy, direction in cells:
-        params = push_parameters(controller, policy, cfg["steps"], robot=cfg.get("robot", "legs"))
+        params = push_parameters(
+            controller, policy, cfg["steps"], robot=cfg.get("robot", "legs"), **cfg.get("feedback", {})
+        )
         push = Push(
             0.0, direction, cfg["duration"], cfg["step"], cfg["phase"], cfg.get("support", "single")
         )
@@ -581,7 +594,7 @@ def _command(args: argparse.Namespace) -> str:
         value = getattr(args, name)
         if value is not None and value != _DEFAULTS.get(name):
             words.append(f"--{name.replace('_', '-')} {value}")
-    return " ".join(words)
+    return " ".join(words + feedback_flags(args))
 
 
 def main(args: argparse.Namespace) -> int:
@@ -604,6 +617,7 @@ def main(args: argparse.Namespace) -> int:
         "max_force": args.max_force,
         "resolution": resolution,
         "robot": args.robot,
+        "feedback": feedback_arguments(args),
     }
     meta = {"command": _command(args), "quick": quick, **cfg}
     meta["machine"] = {"platform": platform.platform(), "cpus": os.cpu_count()}
@@ -623,7 +637,9 @@ def main(args: argparse.Namespace) -> int:
         if not args.grid and (args.out is not None or args.dask is not None):
             raise CliInputError("--out and --dask apply to --grid only")
         push = Push(args.force, args.direction, args.duration, step, args.phase, args.support)
-        params = push_parameters(args.controller, args.velocity_policy, steps, robot=args.robot)
+        params = push_parameters(
+            args.controller, args.velocity_policy, steps, robot=args.robot, **cfg["feedback"]
+        )
         single = PushSimulation(params, push)  # the push fits the walk (>= one physics step)
     except (CliInputError, OutputPathError) as exc:
         return fail(exc)
@@ -641,6 +657,8 @@ def main(args: argparse.Namespace) -> int:
         print(
             f"\n{len(results)} searches in {wall:.0f} s wall time with {args.workers} worker process(es)"
         )
+        if params.feedback_rate > 0.0:
+            print(f"feedback stepping: {params.feedback_rate:g} Hz, {params.feedback_timing()}")
         _write(args.json, {**meta, "mode": "grid", "workers": args.workers, "wall_time": wall,
                            "table": table, "results": results})  # fmt: skip
         return 0
@@ -649,11 +667,15 @@ def main(args: argparse.Namespace) -> int:
         table = format_table([res])
         print(table)
         print(f"\n{len(res['trials'])} walks in {res['wall_time']:.0f} s")
+        if params.feedback_rate > 0.0:
+            print(f"feedback stepping: {params.feedback_rate:g} Hz, {params.feedback_timing()}")
         _write(args.json, {**meta, "mode": "search", "table": table, "results": [res]})
         return 0
     one = single.run().summary()
     table = format_table([one])
     print(table)
+    if params.feedback_rate > 0.0:
+        print(f"feedback stepping: {feedback_line(params, one['walk'])}")
     one["capture_bound"], line = _capture_line(params, push)
     print(line)
     _write(args.json, {**meta, "mode": "single", "table": table, "results": [one]})
@@ -765,6 +787,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--dask", default=None, metavar="local|ADDRESS",
                    help="--grid: run the walks on Dask (local: a LocalCluster of --workers "
                    "processes; tcp://HOST:PORT: a scheduler; default: the local pool)")  # fmt: skip
+    add_feedback_arguments(p)  # every walk of the mode
     p.add_argument("--quick", action="store_true", help="4-step walks pushed in step 2, 50 N resolution")
     p.add_argument("--json", default="push.json", metavar="OUT",
                    help="JSON output (push.json), checked before the walks")  # fmt: skip

@@ -308,14 +308,7 @@ class WalkReport:
             f"  effort at limit      {effort_line(m.get('effort_saturation') or {})}",
         ]
         if p.feedback_rate > 0.0:
-            timing = p.feedback_timing()
-            if p.feedback_free_time == "infeasible":
-                timing += f": {m.get('retimed_replans', 0)} replans retimed"
-            rows.append(
-                f"  feedback stepping    {p.feedback_rate:g} Hz: {m.get('replans', 0)} replans "
-                f"({m.get('replans_infeasible', 0)} infeasible), {m.get('touchdown_replans', 0)} "
-                f"at touchdown ({m.get('touchdown_replans_infeasible', 0)} infeasible); {timing}"
-            )
+            rows.append(f"  feedback stepping    {feedback_line(p, m)}")
         if p.ground_adaptation:
             rows.append(
                 f"  unknown ground       edge releases {m.get('edge_releases', 0)} (stance feet let "
@@ -676,6 +669,21 @@ FIELD_FLAGS: dict[str, str] = {
 }
 
 
+def feedback_line(p: WalkParameters, metrics: dict[str, Any]) -> str:
+    """Feedback stepping in words: rate, the replans and the infeasible ones, the touchdown
+    replans, and the step timing (with ``feedback_free_time="infeasible"`` the replans retimed),
+    from a walk's ``metrics`` (:meth:`WalkReport.format`, ``sim push``)."""
+    m = metrics
+    timing = p.feedback_timing()
+    if p.feedback_free_time == "infeasible":
+        timing += f": {m.get('retimed_replans', 0)} replans retimed"
+    return (
+        f"{p.feedback_rate:g} Hz: {m.get('replans', 0)} replans "
+        f"({m.get('replans_infeasible', 0)} infeasible), {m.get('touchdown_replans', 0)} "
+        f"at touchdown ({m.get('touchdown_replans_infeasible', 0)} infeasible); {timing}"
+    )
+
+
 def flag_message(exc: BaseException) -> str:
     """The message of a parameter error with the API field names replaced by their flags."""
     import re
@@ -749,9 +757,7 @@ def parameters_from_args(args: argparse.Namespace) -> WalkParameters:
         "imu_gyro_bias": tuple(args.gyro_bias),
         "terrain": args.terrain,
         "ground_adaptation": args.ground_adaptation,
-        "feedback_rate": args.feedback_rate,
-        "feedback_free_time": _FREE_TIME[args.feedback_free_time],
-        "feedback_period_range": args.feedback_period_range,
+        **feedback_arguments(args),
         "base_angular_velocity": args.base_angular_velocity,
         "speed_profile": args.speed_profile,
     }
@@ -909,24 +915,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="walk ground the planner does not know: landed feet keep their measured pose, "
         "late touchdowns lower the foot until contact, the CoM height follows the support",
     )  # fmt: skip
-    p.add_argument(
-        "--feedback-rate", type=number_arg(float, "--feedback-rate", 0.0, 1000.0, "Hz"),
-        default=0.0, metavar="HZ",
-        help="replan the current step during single support at this rate [Hz], 0..1000 "
-        "(0: once per step, the thesis; experimental)",
-    )  # fmt: skip
-    p.add_argument(
-        "--feedback-free-time", nargs="?", const="always", default=None,
-        choices=("always", "infeasible"), metavar="WHEN",
-        help="with --feedback-rate: replan the remaining step time too, at every replan "
-        "(always, the default WHEN) or only when the fixed-time plan is infeasible (infeasible)",
-    )  # fmt: skip
-    p.add_argument(
-        "--feedback-period-range", type=period_range_arg, default=WalkParameters.feedback_period_range,
-        metavar="LO:HI",
-        help="with --feedback-free-time: the step period a replan may choose, as multiples "
-        "LO:HI of the nominal period, 0 < LO <= 1 <= HI <= 5 (default 0.8:1.5)",
-    )  # fmt: skip
+    add_feedback_arguments(p)
     p.add_argument(
         "--speed-profile", type=speed_profile_arg, default=None, metavar="T:V,...",
         help="commanded speed [m/s] over time [s] from the first step, e.g. 0:0,2:0.5,8:0.1,12:0 "
@@ -951,6 +940,52 @@ def _cruise_arg(text: str) -> float | None:
 
 #: ``--feedback-free-time [WHEN]`` as the ``feedback_free_time`` parameter.
 _FREE_TIME: dict[str | None, bool | str] = {None: False, "always": True, "infeasible": "infeasible"}
+
+
+def add_feedback_arguments(p: argparse.ArgumentParser) -> None:
+    """The feedback-stepping flags (``sim walk``, ``sim push``; :func:`feedback_arguments`)."""
+    p.add_argument(
+        "--feedback-rate", type=number_arg(float, "--feedback-rate", 0.0, 1000.0, "Hz"),
+        default=0.0, metavar="HZ",
+        help="replan the current step during single support at this rate [Hz], 0..1000 "
+        "(0: once per step, the thesis; experimental)",
+    )  # fmt: skip
+    p.add_argument(
+        "--feedback-free-time", nargs="?", const="always", default=None,
+        choices=("always", "infeasible"), metavar="WHEN",
+        help="with --feedback-rate: replan the remaining step time too, at every replan "
+        "(always, the default WHEN) or only when the fixed-time plan is infeasible (infeasible)",
+    )  # fmt: skip
+    p.add_argument(
+        "--feedback-period-range", type=period_range_arg, default=WalkParameters.feedback_period_range,
+        metavar="LO:HI",
+        help="with --feedback-free-time: the step period a replan may choose, as multiples "
+        "LO:HI of the nominal period, 0 < LO <= 1 <= HI <= 5 (default 0.8:1.5)",
+    )  # fmt: skip
+
+
+def feedback_arguments(args: argparse.Namespace) -> dict[str, Any]:
+    """The :class:`WalkParameters` fields of the feedback-stepping flags
+    (:func:`add_feedback_arguments`)."""
+    return {
+        "feedback_rate": args.feedback_rate,
+        "feedback_free_time": _FREE_TIME[args.feedback_free_time],
+        "feedback_period_range": args.feedback_period_range,
+    }
+
+
+def feedback_flags(args: argparse.Namespace) -> list[str]:
+    """The feedback-stepping flags of ``args`` that differ from their defaults, as words of a
+    command line."""
+    words = []
+    if args.feedback_rate:
+        words.append(f"--feedback-rate {args.feedback_rate:g}")
+    if args.feedback_free_time is not None:
+        words.append(f"--feedback-free-time {args.feedback_free_time}")
+    lo, hi = args.feedback_period_range
+    if (lo, hi) != tuple(WalkParameters.feedback_period_range):
+        words.append(f"--feedback-period-range {lo:g}:{hi:g}")
+    return words
 
 
 def period_range_arg(text: str) -> tuple[float, float]:

@@ -168,6 +168,9 @@ FLAGS = [
     Flag(*PUSH, "--json", 1, JSON_BAD, numeric=False),
     Flag(*PUSH, "--out", 1, ("/proc/x/a.jsonl", "missing/a.jsonl", "a.json"), numeric=False),
     Flag(*PUSH, "--dask", 1, ("", "nonsense", "tcp://"), numeric=False),
+    Flag(*PUSH, "--feedback-rate", 1, ("-1", "1001")),
+    Flag(*PUSH, "--feedback-free-time", 1, ("sometimes", "Always", "1"), numeric=False),
+    Flag(*PUSH, "--feedback-period-range", 1, ("0:1.5", "0.8:6", "a:b", ""), numeric=False),
     # python -m sim robots
     Flag(*ROBOTS, "--json", 1, JSON_BAD, numeric=False),
     # python -m sim sweep (the spec validated, no walk run: --dry-run)

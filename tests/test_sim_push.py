@@ -244,3 +244,65 @@ def test_grid_runs_on_the_sweep_runner_and_resumes(tmp_path: object) -> None:
     assert sorted(r["push"]["force"] for r in rows) == sorted(t["force"] for t in serial.trials)
     again, _ = run_grid(cfg, workers=1, progress=False, cells=cell, out=out)
     assert again[0]["trials"] == results[0]["trials"] and len(ResultsFile(out).read()) == len(rows)
+
+
+def test_cli_push_with_feedback_stepping(tmp_path: object, capsys: pytest.CaptureFixture[str]) -> None:
+    """``sim push`` with the feedback-stepping flags: the walk of the push-map cell that
+    ``tests/test_walking_feedback.py`` shows falling with the step time fixed (Talos, 300 N in +x
+    in the middle of step 2 of 4) runs with the parameters of that test, and MuJoCo's outcome is
+    walked (exit 0) with a replan retimed, as printed and in the JSON."""
+    from sim.walk import walk_parameters
+
+    out = tmp_path / "fb.json"  # type: ignore[operator]
+    argv = ["push", "--robot", "talos", "--steps", "4", "--step", "2", "--force", "300",
+            "--feedback-rate", "50", "--feedback-free-time", "infeasible",
+            "--json", str(out)]  # fmt: skip
+    assert sim_main(argv) == 0
+    d = json.loads(out.read_text())
+    assert "--feedback-rate 50 --feedback-free-time infeasible" in d["command"]
+    assert d["feedback"] == {"feedback_rate": 50.0, "feedback_free_time": "infeasible",
+                             "feedback_period_range": [0.8, 1.5]}  # fmt: skip
+    walk = d["results"][0]["walk"]
+    tested = walk_parameters("talos", steps=4, feedback_rate=50.0, feedback_free_time="infeasible")
+    assert walk["parameters"] == json.loads(json.dumps(tested.to_dict()))
+    r = d["results"][0]
+    assert r["survived"] and r["steps_completed"] == 4 and r["impulse"] == pytest.approx(30.0)
+    n = walk["retimed_replans"]
+    assert n >= 1 and walk["replans"] >= n  # a retime happens only in this mode
+    text = capsys.readouterr().out
+    assert f"feedback stepping: 50 Hz: {walk['replans']} replans" in text
+    assert f"when the fixed-time plan is infeasible: {n} replans retimed" in text
+
+
+def test_push_grid_walks_get_the_feedback_flags(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every walk of ``sim push --grid`` carries the feedback-stepping flags (the sweep runner
+    replaced by one that records its runs and survives every push)."""
+    import sim.sweep.runner as runner
+
+    seen: list = []
+
+    class _Outcome:
+        def __init__(self, runs: list) -> None:
+            self.lost: list = []
+            self.rows = [
+                {"status": "ok", "push": {"force": r.push.force},
+                 "outcome": {"survived": True, "fall_time": None, "fall_cause": None,
+                             "steps_completed": 1, "impulse": 0.0}}
+                for r in runs
+            ]  # fmt: skip
+
+    def fake(runs: list, *args: object, **kw: object) -> _Outcome:
+        seen.extend(runs)
+        return _Outcome(runs)
+
+    monkeypatch.setattr(runner, "run_sweep", fake)
+    fb = {"feedback_rate": 25.0, "feedback_free_time": True, "feedback_period_range": (0.7, 1.4)}
+    cfg = {"steps": 1, "step": 1, "phase": 0.5, "duration": 0.1, "max_force": 400.0,
+           "resolution": 400.0, "feedback": fb}  # fmt: skip
+    results, _ = run_grid(cfg, workers=1, progress=False)
+    assert len(results) == 8 and all(r["min_fallen"] is None for r in results)
+    assert len(seen) == 16  # 0 N and 400 N per cell, both survived
+    for run in seen:
+        p = run.params
+        got = (p.feedback_rate, p.feedback_free_time, p.feedback_period_range)
+        assert got == (25.0, True, (0.7, 1.4))
