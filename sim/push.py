@@ -58,9 +58,11 @@ from sim.walk import (
     WalkReport,
     WalkSimulation,
     add_feedback_arguments,
+    check_log,
     feedback_arguments,
     feedback_flags,
     feedback_line,
+    write_log,
 )
 from wbc_qp.walking import Phase
 
@@ -636,6 +638,10 @@ def main(args: argparse.Namespace) -> int:
         dask = check_dask(args.dask)
         if not args.grid and (args.out is not None or args.dask is not None):
             raise CliInputError("--out and --dask apply to --grid only")
+        if args.log is not None:
+            if args.grid or args.search:
+                raise CliInputError("--log applies to a single push only (not --search or --grid)")
+            check_log(args.log)
         push = Push(args.force, args.direction, args.duration, step, args.phase, args.support)
         params = push_parameters(
             args.controller, args.velocity_policy, steps, robot=args.robot, **cfg["feedback"]
@@ -671,7 +677,8 @@ def main(args: argparse.Namespace) -> int:
             print(f"feedback stepping: {params.feedback_rate:g} Hz, {params.feedback_timing()}")
         _write(args.json, {**meta, "mode": "search", "table": table, "results": [res]})
         return 0
-    one = single.run().summary()
+    res = single.run()
+    one = res.summary()
     table = format_table([one])
     print(table)
     if params.feedback_rate > 0.0:
@@ -679,6 +686,8 @@ def main(args: argparse.Namespace) -> int:
     one["capture_bound"], line = _capture_line(params, push)
     print(line)
     _write(args.json, {**meta, "mode": "single", "table": table, "results": [one]})
+    if args.log is not None:
+        print(f"log: {write_log(args.log, res.report)}")
     return 0 if one["survived"] else 1
 
 
@@ -791,5 +800,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--quick", action="store_true", help="4-step walks pushed in step 2, 50 N resolution")
     p.add_argument("--json", default="push.json", metavar="OUT",
                    help="JSON output (push.json), checked before the walks")  # fmt: skip
+    p.add_argument("--log", default=None, metavar="OUT.csv",
+                   help="a single push: the walk's time series as CSV (sim walk --log)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=main)

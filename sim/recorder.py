@@ -18,7 +18,7 @@ import numpy as np
 from sim.plant import MujocoPlant
 from wbc_qp.walking import ControllerStatus, Phase
 
-__all__ = ["LOG_COLUMNS", "WalkRecorder"]
+__all__ = ["LOG_COLUMNS", "LOG_COMPONENTS", "WalkRecorder", "log_csv"]
 
 #: Columns of the log and their widths.
 LOG_COLUMNS: dict[str, int] = {
@@ -27,7 +27,42 @@ LOG_COLUMNS: dict[str, int] = {
     "stance_yaw": 1, "feet": 6, "contact": 2, "margin": 1, "margin_filtered": 1, "base_z": 1,
 }  # fmt: skip
 
+#: The components of the wider columns, in order (the CSV header ``<column>_<component>``).
+LOG_COMPONENTS: dict[str, tuple[str, ...]] = {
+    "com": ("x", "y", "z"), "com_ref": ("x", "y", "z"), "com_vel": ("x", "y"),
+    "com_vel_ref": ("x", "y"), "zmp": ("x", "y"), "zmp_raw": ("x", "y"), "zmp_ref": ("x", "y"),
+    "swing": ("x", "y", "z"), "swing_ref": ("x", "y", "z"), "stance_foot": ("x", "y", "z"),
+    "feet": ("left_x", "left_y", "left_z", "right_x", "right_y", "right_z"),
+    "contact": ("left", "right"),
+}  # fmt: skip
+
 _SINGLE, _DOUBLE, _START = int(Phase.SINGLE), int(Phase.DOUBLE), int(Phase.START)
+
+
+def log_csv(log: dict[str, np.ndarray]) -> str:
+    """A walk's log (:meth:`WalkRecorder.log`, ``WalkReport.log``) as CSV text, one row per
+    sample: ``t`` [s]; ``phase`` (:class:`wbc_qp.walking.Phase` value); ``stance`` (0 left,
+    1 right); the CoM ``com_*`` and its reference ``com_ref_*`` (z: the height reference) [m],
+    their horizontal velocities ``com_vel_*``, ``com_vel_ref_*`` [m/s] (the controller's
+    kinematics); the filtered, raw force-torque and reference ZMP ``zmp_*``, ``zmp_raw_*``,
+    ``zmp_ref_*`` [m]; the swing sole ``swing_*`` and its reference ``swing_ref_*``, the stance
+    sole ``stance_foot_*`` [m] and its yaw ``stance_yaw`` [rad], both soles ``feet_*`` [m]
+    (MuJoCo's sole sites); the feet in contact ``contact_left``, ``contact_right`` (0 / 1); the
+    ZMP's support margins ``margin``, ``margin_filtered`` [m] (negative: outside); the base
+    height ``base_z`` [m]. A value that does not exist at a sample (the swing reference in double
+    support, a margin with no foot loaded) is an empty field."""
+    names: list[str] = []
+    cols: list[np.ndarray] = []
+    for key, width in LOG_COLUMNS.items():
+        arr = np.asarray(log[key], dtype=float).reshape(-1, width)
+        parts = LOG_COMPONENTS.get(key, ("",))
+        names += [f"{key}_{c}" if c else key for c in parts]
+        cols.append(arr)
+    table = np.hstack(cols) if cols else np.zeros((0, 0))
+    lines = [",".join(names)]
+    for row in table.tolist():
+        lines.append(",".join(f"{v:.9g}" if math.isfinite(v) else "" for v in row))
+    return "\n".join(lines) + "\n"
 
 
 class _Decimated:

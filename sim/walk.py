@@ -1016,15 +1016,37 @@ def speed_profile_arg(text: str) -> tuple[tuple[float, float], ...]:
 
 
 def check_outputs(args: argparse.Namespace) -> None:
-    """``--json``, ``--plots``, ``--video`` checked before the run (OutputPathError naming the flag)."""
+    """``--json``, ``--log``, ``--plots``, ``--video`` checked before the run (OutputPathError
+    naming the flag)."""
     from sim.cli import check_directory, check_json, check_video
 
     if args.json is not None:
         check_json(args.json)
+    if args.log is not None:
+        check_log(args.log)
     if args.plots is not None:
         check_directory(args.plots, "--plots")
     if args.video is not None:
         check_video(args.video)
+
+
+def check_log(path: str, flag: str = "--log") -> None:
+    """A ``--log`` path: a writable ``.csv`` file (OutputPathError naming ``flag``)."""
+    from lipm_opt.io import check_output_path
+
+    check_output_path(path, flag, (".csv",))
+
+
+def write_log(path: str, report: WalkReport) -> str:
+    """The walk's log (:func:`sim.recorder.log_csv`) written whole to ``path``, or not at all;
+    the report line naming it, its rows and their spacing."""
+    from lipm_opt.io import atomic_write_text
+    from sim.recorder import log_csv
+
+    atomic_write_text(path, log_csv(report.log))
+    t = np.asarray(report.log.get("t", ()), dtype=float).ravel()
+    spacing = f", every {1e3 * float(np.median(np.diff(t))):.0f} ms" if t.size > 1 else ""
+    return f"{path} ({t.size} rows{spacing})"
 
 
 def run_recorded(
@@ -1094,6 +1116,8 @@ def main(args: argparse.Namespace) -> int:
     if args.json is not None:
         write_json(args.json, report.summary())
         print(f"  json                 {args.json}")
+    if args.log is not None:
+        print(f"  log                  {write_log(args.log, report)}")
     if args.plots is not None:
         from sim.plots import write_plots
 
@@ -1117,6 +1141,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     add_arguments(p)
     p.add_argument("--json", metavar="OUT", default=None, help="write the report as JSON (.json)")
+    p.add_argument(
+        "--log", metavar="OUT.csv", default=None,
+        help="write the walk's time series (CoM, ZMP, feet, contacts; log_rate 100 Hz) as CSV",
+    )  # fmt: skip
     p.add_argument("--plots", metavar="DIR", default=None, help="write figures 4.11-4.14, 5.1-5.4")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--viewer", action="store_true", help="show the walk in mujoco.viewer")

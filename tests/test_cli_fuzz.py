@@ -57,6 +57,7 @@ SIM_INTS = ("1.5", "1e9", "10**9", "True", "-1")
 ROBOT_BAD = ("bogus", "", "nope.toml", "missing/bot.toml", "LEGS")
 JSON_BAD = ("x.txt", "noext", ".", "/", "/proc/x/w.json", "missing/w.json")
 VIDEO_BAD = ("w.avi", "w", "w.mp3", ".", "/proc/x/w.gif", "missing/w.gif")
+CSV_BAD = ("x.txt", "noext", ".", "/", "/proc/x/w.csv", "missing/w.csv")
 
 FLAGS = [
     Flag(*PERIOD, "--height", 1, ("0", "-0.59", "1e-320", "100")),
@@ -140,6 +141,7 @@ FLAGS = [
     Flag(*WALK, "--gyro-noise", 1, ("-0.01", "1.1")),
     Flag(*WALK, "--gyro-bias", 3, ("-0.11", "0.2"), valid="0.0"),
     Flag(*WALK, "--json", 1, JSON_BAD, numeric=False),
+    Flag(*WALK, "--log", 1, CSV_BAD, numeric=False),
     Flag(*WALK, "--plots", 1, ("/proc/x/plots", "missing/plots", ""), numeric=False),
     Flag(*WALK, "--video", 1, VIDEO_BAD, numeric=False),
     # python -m sim stand
@@ -166,6 +168,7 @@ FLAGS = [
     Flag(*PUSH, "--resolution", 1, ("0", "-1", "1e-300", "0.5", "10001", "500")),
     Flag(*PUSH, "--workers", 1, (*SIM_INTS, "0", "65"), valid="1"),
     Flag(*PUSH, "--json", 1, JSON_BAD, numeric=False),
+    Flag(*PUSH, "--log", 1, CSV_BAD, numeric=False),
     Flag(*PUSH, "--out", 1, ("/proc/x/a.jsonl", "missing/a.jsonl", "a.json"), numeric=False),
     Flag(*PUSH, "--dask", 1, ("", "nonsense", "tcp://"), numeric=False),
     Flag(*PUSH, "--feedback-rate", 1, ("-1", "1001")),

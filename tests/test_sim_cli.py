@@ -419,3 +419,52 @@ def test_write_plots_atomic(two_steps, tmp_path: Path) -> None:  # type: ignore[
     with Image.open(tmp_path / "plots" / "footprints.png") as im:
         rgb = np.asarray(im.convert("RGB")).astype(float)
     assert (rgb.sum(axis=2) < 700).mean() > 0.02  # drawn, not blank
+
+
+# ------------------------------------------------------------------ the walk's log as CSV
+def test_walk_log_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``sim walk --log OUT.csv``: the recorded series, checked against physics rather than
+    against the writer: the logged CoM velocity (the controller's kinematics) against the
+    central differences of the logged CoM position, the stance sole (MuJoCo's site) on the
+    ground and in contact through every single support, one row per 10 ms of the walk's time."""
+    import csv
+
+    from sim.recorder import LOG_COLUMNS
+    from wbc_qp.walking import Phase
+
+    out = tmp_path / "walk.csv"
+    js = tmp_path / "walk.json"
+    assert sim_main(["walk", "--steps", "2", "--log", str(out), "--json", str(js)]) == 0
+    assert f"log                  {out} (" in capsys.readouterr().out
+    rows = list(csv.DictReader(out.open()))
+    names = list(rows[0])
+    assert len(names) == sum(LOG_COLUMNS.values()) and names[:4] == ["t", "phase", "stance", "com_x"]
+
+    def col(k: str) -> np.ndarray:
+        return np.array([float(r[k]) if r[k] else np.nan for r in rows])
+
+    t, ph, st = col("t"), col("phase"), col("stance")
+    sim_time = json.loads(js.read_text())["sim_time"]
+    assert len(rows) == pytest.approx(sim_time / 0.01, abs=2)
+    assert np.allclose(np.diff(t), 0.01, atol=1e-9)
+    for a in ("x", "y"):
+        pos, vel = col(f"com_{a}"), col(f"com_vel_{a}")
+        fd = (pos[2:] - pos[:-2]) / (t[2:] - t[:-2])
+        err = fd - vel[1:-1]
+        assert np.abs(vel).max() > 0.1  # it walked
+        assert math.sqrt(float(np.mean(err**2))) < 2e-3 and np.abs(err).max() < 1e-2
+    single = ph == int(Phase.SINGLE)
+    assert single.sum() > 50
+    stance_z = np.where(st == 0, col("feet_left_z"), col("feet_right_z"))[single]
+    stance_contact = np.where(st == 0, col("contact_left"), col("contact_right"))[single]
+    assert np.abs(stance_z).max() < 2e-3 and stance_contact.min() == 1.0
+    # no swing reference in double support: empty fields, not a number
+    double = ph == int(Phase.DOUBLE)
+    assert double.any() and np.isnan(col("swing_ref_x")[double]).all()
+    assert np.isfinite(col("swing_ref_x")[single]).all()
+    # bad paths before the walk, nothing written; --log is a single push's only
+    assert sim_main(["walk", "--steps", "1", "--log", str(tmp_path / "w.txt")]) == 2
+    assert "--log" in _one_line_error(capsys)
+    assert sim_main(["push", "--search", "--log", str(tmp_path / "p.csv")]) == 2
+    assert "--log applies to a single push only" in _one_line_error(capsys)
+    assert not (tmp_path / "w.txt").exists() and not (tmp_path / "p.csv").exists()

@@ -254,11 +254,17 @@ def test_cli_push_with_feedback_stepping(tmp_path: object, capsys: pytest.Captur
     from sim.walk import walk_parameters
 
     out = tmp_path / "fb.json"  # type: ignore[operator]
+    log = tmp_path / "fb.csv"  # type: ignore[operator]
     argv = ["push", "--robot", "talos", "--steps", "4", "--step", "2", "--force", "300",
             "--feedback-rate", "50", "--feedback-free-time", "infeasible",
-            "--json", str(out)]  # fmt: skip
+            "--json", str(out), "--log", str(log)]  # fmt: skip
     assert sim_main(argv) == 0
     d = json.loads(out.read_text())
+    # the walk's series (sim walk --log) over the whole pushed walk
+    head, *rows = log.read_text().splitlines()
+    t = [float(r.split(",")[0]) for r in rows]
+    assert head.startswith("t,phase,stance,com_x") and t[0] == 0.0
+    assert t[-1] >= d["results"][0]["push_end"] and len(rows) == round(t[-1] / 0.01) + 1
     assert "--feedback-rate 50 --feedback-free-time infeasible" in d["command"]
     assert d["feedback"] == {"feedback_rate": 50.0, "feedback_free_time": "infeasible",
                              "feedback_period_range": [0.8, 1.5]}  # fmt: skip
