@@ -25,6 +25,7 @@ LOG_COLUMNS: dict[str, int] = {
     "t": 1, "phase": 1, "stance": 1, "com": 3, "com_ref": 3, "com_vel": 2, "com_vel_ref": 2,
     "zmp": 2, "zmp_raw": 2, "zmp_ref": 2, "swing": 3, "swing_ref": 3, "stance_foot": 3,
     "stance_yaw": 1, "feet": 6, "contact": 2, "margin": 1, "margin_filtered": 1, "base_z": 1,
+    "normal_force": 2, "base_rpy": 3,
 }  # fmt: skip
 
 #: The components of the wider columns, in order (the CSV header ``<column>_<component>``).
@@ -33,7 +34,8 @@ LOG_COMPONENTS: dict[str, tuple[str, ...]] = {
     "com_vel_ref": ("x", "y"), "zmp": ("x", "y"), "zmp_raw": ("x", "y"), "zmp_ref": ("x", "y"),
     "swing": ("x", "y", "z"), "swing_ref": ("x", "y", "z"), "stance_foot": ("x", "y", "z"),
     "feet": ("left_x", "left_y", "left_z", "right_x", "right_y", "right_z"),
-    "contact": ("left", "right"),
+    "contact": ("left", "right"), "normal_force": ("left", "right"),
+    "base_rpy": ("roll", "pitch", "yaw"),
 }  # fmt: skip
 
 _SINGLE, _DOUBLE, _START = int(Phase.SINGLE), int(Phase.DOUBLE), int(Phase.START)
@@ -49,8 +51,12 @@ def log_csv(log: dict[str, np.ndarray]) -> str:
     sole ``stance_foot_*`` [m] and its yaw ``stance_yaw`` [rad], both soles ``feet_*`` [m]
     (MuJoCo's sole sites); the feet in contact ``contact_left``, ``contact_right`` (0 / 1); the
     ZMP's support margins ``margin``, ``margin_filtered`` [m] (negative: outside); the base
-    height ``base_z`` [m]. A value that does not exist at a sample (the swing reference in double
-    support, a margin with no foot loaded) is an empty field."""
+    height ``base_z`` [m]; the ground's normal force on each sole ``normal_force_left``,
+    ``normal_force_right`` [N] (the F/T sensors without their noise, along the sole normal); the
+    base orientation ``base_rpy_roll``, ``base_rpy_pitch``, ``base_rpy_yaw`` [rad] (MuJoCo's
+    base body, roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)). A value that does not exist at
+    a sample (the swing reference in double support, a margin with no foot loaded) is an empty
+    field."""
     names: list[str] = []
     cols: list[np.ndarray] = []
     for key, width in LOG_COLUMNS.items():
@@ -225,6 +231,8 @@ class WalkRecorder:
         nan = math.nan
         xm = d.site_xmat[self.plant.sole_site[i_st]].tolist()
         c_left, c_right = st.contact.tolist()
+        w = self.plant.sensors.ground_wrenches(d, noise=False)  # (no draw of the generator)
+        r = d.xmat[self.plant.base_id].tolist()  # row-major R
         self._log.append(
             [
                 st.t, st.phase, i_st,
@@ -239,6 +247,8 @@ class WalkRecorder:
                 float(c_left), float(c_right),
                 st.margin, st.margin_filtered,
                 self.plant.base_height(),
+                float(w[0, 2]), float(w[1, 2]),
+                math.atan2(r[7], r[8]), math.asin(max(-1.0, min(1.0, -r[6]))), math.atan2(r[3], r[0]),
             ]
         )  # fmt: skip
 

@@ -458,6 +458,23 @@ def test_walk_log_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     stance_z = np.where(st == 0, col("feet_left_z"), col("feet_right_z"))[single]
     stance_contact = np.where(st == 0, col("contact_left"), col("contact_right"))[single]
     assert np.abs(stance_z).max() < 2e-3 and stance_contact.min() == 1.0
+    # vertical momentum balance: from rest to rest, the soles' logged normal forces carry the
+    # robot's weight (MuJoCo's body masses) on average (measured 0.1 %)
+    from sim.walk import WalkParameters, WalkSimulation
+
+    mass = float(WalkSimulation(WalkParameters(steps=1)).model.body_mass.sum())
+    support = col("normal_force_left") + col("normal_force_right")
+    assert float(np.mean(support)) / (mass * 9.81) == pytest.approx(1.0, abs=0.01)
+    # in single support the stance sole carries it, the swing sole (after its lift-off) nothing
+    left, right = col("normal_force_left"), col("normal_force_right")
+    swing_f = np.where(st == 0, right, left)[single]
+    stance_f = np.where(st == 0, left, right)[single]
+    assert float(np.median(swing_f)) < 1.0 and (swing_f < 1.0).mean() > 0.8
+    assert float(np.median(stance_f)) / (mass * 9.81) == pytest.approx(1.0, abs=0.1)
+    # a straight walk: the base stays upright and keeps its heading (measured 0.8 deg, 3.2 deg)
+    assert np.abs(col("base_rpy_roll")).max() < math.radians(3.0)
+    assert np.abs(col("base_rpy_pitch")).max() < math.radians(6.0)
+    assert np.abs(col("base_rpy_yaw")).max() < math.radians(1.0)
     # no swing reference in double support: empty fields, not a number
     double = ph == int(Phase.DOUBLE)
     assert double.any() and np.isnan(col("swing_ref_x")[double]).all()
@@ -468,3 +485,15 @@ def test_walk_log_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert sim_main(["push", "--search", "--log", str(tmp_path / "p.csv")]) == 2
     assert "--log applies to a single push only" in _one_line_error(capsys)
     assert not (tmp_path / "w.txt").exists() and not (tmp_path / "p.csv").exists()
+
+
+def test_walk_log_csv_base_yaw_follows_the_turn(tmp_path: Path) -> None:
+    """The logged base yaw (MuJoCo's base body) of a turning walk ends at the commanded heading,
+    4 steps of 10 deg (measured 39.999 deg), and stays between the headings on the way."""
+    import csv
+
+    out = tmp_path / "turn.csv"
+    assert sim_main(["walk", "--steps", "4", "--turn", "10", "--log", str(out)]) == 0
+    yaw = np.degrees([float(r["base_rpy_yaw"]) for r in csv.DictReader(out.open())])
+    assert yaw[-1] == pytest.approx(40.0, abs=1.0)
+    assert yaw.min() > -2.0 and yaw.max() < 42.0
