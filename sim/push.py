@@ -172,11 +172,14 @@ class PushResult:
     impulse: float
     report: WalkReport
 
-    def summary(self) -> dict[str, Any]:
-        """The JSON fields; ``walk`` holds the walk's :meth:`~sim.walk.WalkReport.summary`."""
+    def summary(self, step_records: bool = False) -> dict[str, Any]:
+        """The JSON fields; ``walk`` holds the walk's :meth:`~sim.walk.WalkReport.summary`,
+        without its per-step records unless ``step_records`` (a single push keeps them, as
+        ``sim walk --json`` does; a search or a grid of many walks does not)."""
         r = self.report
         walk = r.summary()
-        walk.pop("step_records", None)
+        if not step_records:
+            walk.pop("step_records", None)
         return {
             "force": float(self.push.force),
             "direction": self.push.direction,
@@ -678,7 +681,7 @@ def main(args: argparse.Namespace) -> int:
         _write(args.json, {**meta, "mode": "search", "table": table, "results": [res]})
         return 0
     res = single.run()
-    one = res.summary()
+    one = res.summary(step_records=True)
     table = format_table([one])
     print(table)
     if params.feedback_rate > 0.0:

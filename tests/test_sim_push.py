@@ -275,6 +275,20 @@ def test_cli_push_with_feedback_stepping(tmp_path: object, capsys: pytest.Captur
     assert r["survived"] and r["steps_completed"] == 4 and r["impulse"] == pytest.approx(30.0)
     n = walk["retimed_replans"]
     assert n >= 1 and walk["replans"] >= n  # a retime happens only in this mode
+    # a single push keeps the walk's step records (sim walk --json's): the retimes are counted
+    # after the push (measured: in the step after the pushed one), and every landing (the
+    # controller's kinematics at touchdown) is where MuJoCo's sole is in the log 20 ms later
+    # (measured within 10 mm; the foot slides after the pushed step)
+    recs = walk["step_records"]
+    retimes = [r.get("retimed_replans", 0) for r in recs]
+    assert len(recs) == 5 and sum(retimes) == n and retimes[0] == 0
+    cols = head.split(",")
+    table = np.array([[float(v) if v else np.nan for v in r.split(",")] for r in rows])
+    for rec in recs:
+        landed = "right" if rec["stance"] == "left" else "left"
+        i = int(np.searchsorted(table[:, 0], rec["t0"] + rec["touchdown"] + 0.02))
+        site = table[i, [cols.index(f"feet_{landed}_x"), cols.index(f"feet_{landed}_y")]]
+        assert np.hypot(*(site - rec["landing"])) < 0.015
     text = capsys.readouterr().out
     assert f"feedback stepping: 50 Hz: {walk['replans']} replans" in text
     assert f"when the fixed-time plan is infeasible: {n} replans retimed" in text
