@@ -25,7 +25,7 @@ LOG_COLUMNS: dict[str, int] = {
     "t": 1, "phase": 1, "stance": 1, "com": 3, "com_ref": 3, "com_vel": 2, "com_vel_ref": 2,
     "zmp": 2, "zmp_raw": 2, "zmp_ref": 2, "swing": 3, "swing_ref": 3, "stance_foot": 3,
     "stance_yaw": 1, "feet": 6, "contact": 2, "margin": 1, "margin_filtered": 1, "base_z": 1,
-    "normal_force": 2, "base_rpy": 3,
+    "normal_force": 2, "base_rpy": 3, "stance_tilt": 2,
 }  # fmt: skip
 
 #: The components of the wider columns, in order (the CSV header ``<column>_<component>``).
@@ -35,7 +35,7 @@ LOG_COMPONENTS: dict[str, tuple[str, ...]] = {
     "swing": ("x", "y", "z"), "swing_ref": ("x", "y", "z"), "stance_foot": ("x", "y", "z"),
     "feet": ("left_x", "left_y", "left_z", "right_x", "right_y", "right_z"),
     "contact": ("left", "right"), "normal_force": ("left", "right"),
-    "base_rpy": ("roll", "pitch", "yaw"),
+    "base_rpy": ("roll", "pitch", "yaw"), "stance_tilt": ("roll", "pitch"),
 }  # fmt: skip
 
 _SINGLE, _DOUBLE, _START = int(Phase.SINGLE), int(Phase.DOUBLE), int(Phase.START)
@@ -54,7 +54,10 @@ def log_csv(log: dict[str, np.ndarray]) -> str:
     height ``base_z`` [m]; the ground's normal force on each sole ``normal_force_left``,
     ``normal_force_right`` [N] (the F/T sensors without their noise, along the sole normal); the
     base orientation ``base_rpy_roll``, ``base_rpy_pitch``, ``base_rpy_yaw`` [rad] (MuJoCo's
-    base body, roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)). A value that does not exist at
+    base body, roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)); the stance sole's roll and
+    pitch ``stance_tilt_roll``, ``stance_tilt_pitch`` [rad] (MuJoCo's site, the same convention;
+    its yaw is ``stance_yaw``: a sole on a ramp up along x has pitch minus the slope, one rolling
+    on its outer edge a roll). A value that does not exist at
     a sample (the swing reference in double support, a margin with no foot loaded) is an empty
     field."""
     names: list[str] = []
@@ -249,6 +252,7 @@ class WalkRecorder:
                 self.plant.base_height(),
                 float(w[0, 2]), float(w[1, 2]),
                 math.atan2(r[7], r[8]), math.asin(max(-1.0, min(1.0, -r[6]))), math.atan2(r[3], r[0]),
+                math.atan2(xm[7], xm[8]), math.asin(max(-1.0, min(1.0, -xm[6]))),
             ]
         )  # fmt: skip
 

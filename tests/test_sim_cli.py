@@ -487,6 +487,36 @@ def test_walk_log_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert not (tmp_path / "w.txt").exists() and not (tmp_path / "p.csv").exists()
 
 
+def test_walk_log_csv_stance_tilt_reads_the_ramp(tmp_path: Path) -> None:
+    """The logged stance-sole tilt (MuJoCo's site) against the ground it stands on: on level
+    ground its pitch is 0, with the sole wholly on a 3 deg ramp up along x it is minus the slope
+    (measured -3.02 deg median, within 0.11 deg), its roll 0 on both (within 0.1 deg)."""
+    import csv
+
+    out = tmp_path / "ramp.csv"
+    argv = ["walk", "--steps", "8", "--ground-adaptation", "--terrain", "ramp:3deg@1.0",
+            "--log", str(out)]  # fmt: skip
+    assert sim_main(argv) == 0
+    rows = list(csv.DictReader(out.open()))
+
+    def col(k: str) -> np.ndarray:
+        return np.array([float(r[k]) if r[k] else np.nan for r in rows])
+
+    from wbc_qp.walking import Phase
+
+    single = col("phase") == int(Phase.SINGLE)
+    stance = col("stance")
+    x = np.where(stance == 0, col("feet_left_x"), col("feet_right_x"))  # the sole's site
+    pitch, roll = np.degrees(col("stance_tilt_pitch")), np.degrees(col("stance_tilt_roll"))
+    level = single & (x < 0.9)  # (the sole spans x - 0.08 .. x + 0.13: wholly before the ramp)
+    ramp = single & (x > 1.1) & (x < 1.85)  # wholly on it
+    assert level.sum() > 100 and ramp.sum() > 100
+    assert np.abs(pitch[level]).max() < 0.3
+    assert np.median(pitch[ramp]) == pytest.approx(-3.0, abs=0.1)
+    assert np.abs(pitch[ramp] + 3.0).max() < 0.3
+    assert np.abs(roll[level | ramp]).max() < 0.3
+
+
 def test_walk_log_csv_base_yaw_follows_the_turn(tmp_path: Path) -> None:
     """The logged base yaw (MuJoCo's base body) of a turning walk ends at the commanded heading,
     4 steps of 10 deg (measured 39.999 deg), and stays between the headings on the way."""
