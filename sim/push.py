@@ -666,8 +666,7 @@ def main(args: argparse.Namespace) -> int:
         print(
             f"\n{len(results)} searches in {wall:.0f} s wall time with {args.workers} worker process(es)"
         )
-        if params.feedback_rate > 0.0:
-            print(f"feedback stepping: {params.feedback_rate:g} Hz, {params.feedback_timing()}")
+        _print_feedback(params)
         _write(args.json, {**meta, "mode": "grid", "workers": args.workers, "wall_time": wall,
                            "table": table, "results": results})  # fmt: skip
         return 0
@@ -676,8 +675,7 @@ def main(args: argparse.Namespace) -> int:
         table = format_table([res])
         print(table)
         print(f"\n{len(res['trials'])} walks in {res['wall_time']:.0f} s")
-        if params.feedback_rate > 0.0:
-            print(f"feedback stepping: {params.feedback_rate:g} Hz, {params.feedback_timing()}")
+        _print_feedback(params)
         _write(args.json, {**meta, "mode": "search", "table": table, "results": [res]})
         return 0
     res = single.run()
@@ -692,6 +690,12 @@ def main(args: argparse.Namespace) -> int:
     if args.log is not None:
         print(f"log: {write_log(args.log, res.report)}")
     return 0 if one["survived"] else 1
+
+
+def _print_feedback(params: WalkParameters) -> None:
+    """The feedback-stepping line of a search or a grid (rate and step timing), if it is on."""
+    if params.feedback_rate > 0.0:
+        print(f"feedback stepping: {params.feedback_rate:g} Hz, {params.feedback_timing()}")
 
 
 def _capture_line(params: WalkParameters, push: Push) -> tuple[float | None, str]:

@@ -41,6 +41,12 @@ LOG_COMPONENTS: dict[str, tuple[str, ...]] = {
 _SINGLE, _DOUBLE, _START = int(Phase.SINGLE), int(Phase.DOUBLE), int(Phase.START)
 
 
+def _rpy(r: list[float]) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) [rad] of a row-major rotation matrix (9 floats, MuJoCo's ``xmat``),
+    R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    return math.atan2(r[7], r[8]), math.asin(max(-1.0, min(1.0, -r[6]))), math.atan2(r[3], r[0])
+
+
 def log_csv(log: dict[str, np.ndarray]) -> str:
     """A walk's log (:meth:`WalkRecorder.log`, ``WalkReport.log``) as CSV text, one row per
     sample: ``t`` [s]; ``phase`` (:class:`wbc_qp.walking.Phase` value); ``stance`` (0 left,
@@ -235,7 +241,7 @@ class WalkRecorder:
         xm = d.site_xmat[self.plant.sole_site[i_st]].tolist()
         c_left, c_right = st.contact.tolist()
         w = self.plant.sensors.ground_wrenches(d, noise=False)  # (no draw of the generator)
-        r = d.xmat[self.plant.base_id].tolist()  # row-major R
+        s_roll, s_pitch, s_yaw = _rpy(xm)
         self._log.append(
             [
                 st.t, st.phase, i_st,
@@ -245,14 +251,14 @@ class WalkRecorder:
                 *sites[1 - i_st],
                 *(st.swing_ref.tolist() if st.swing_ref is not None else (nan, nan, nan)),
                 *sites[i_st],
-                math.atan2(xm[3], xm[0]),
+                s_yaw,
                 *sites[0], *sites[1],
                 float(c_left), float(c_right),
                 st.margin, st.margin_filtered,
                 self.plant.base_height(),
                 float(w[0, 2]), float(w[1, 2]),
-                math.atan2(r[7], r[8]), math.asin(max(-1.0, min(1.0, -r[6]))), math.atan2(r[3], r[0]),
-                math.atan2(xm[7], xm[8]), math.asin(max(-1.0, min(1.0, -xm[6]))),
+                *_rpy(d.xmat[self.plant.base_id].tolist()),
+                s_roll, s_pitch,
             ]
         )  # fmt: skip
 
