@@ -13,19 +13,20 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from sim.plant import MujocoPlant
 from wbc_qp.walking import ControllerStatus, Phase
 
-__all__ = ["LOG_COLUMNS", "LOG_COMPONENTS", "WalkRecorder", "log_csv"]
+__all__ = ["LOG_COLUMNS", "LOG_COMPONENTS", "AnkleCop", "WalkRecorder", "log_csv"]
 
 #: Columns of the log and their widths.
 LOG_COLUMNS: dict[str, int] = {
     "t": 1, "phase": 1, "stance": 1, "com": 3, "com_ref": 3, "com_vel": 2, "com_vel_ref": 2,
     "zmp": 2, "zmp_raw": 2, "zmp_ref": 2, "swing": 3, "swing_ref": 3, "stance_foot": 3,
     "stance_yaw": 1, "feet": 6, "contact": 2, "margin": 1, "margin_filtered": 1, "base_z": 1,
-    "normal_force": 2, "base_rpy": 3, "stance_tilt": 2,
+    "normal_force": 2, "base_rpy": 3, "stance_tilt": 2, "cop": 4, "ankle_cop": 4,
 }  # fmt: skip
 
 #: The components of the wider columns, in order (the CSV header ``<column>_<component>``).
@@ -36,6 +37,8 @@ LOG_COMPONENTS: dict[str, tuple[str, ...]] = {
     "feet": ("left_x", "left_y", "left_z", "right_x", "right_y", "right_z"),
     "contact": ("left", "right"), "normal_force": ("left", "right"),
     "base_rpy": ("roll", "pitch", "yaw"), "stance_tilt": ("roll", "pitch"),
+    "cop": ("left_x", "left_y", "right_x", "right_y"),
+    "ankle_cop": ("left_x", "left_y", "right_x", "right_y"),
 }  # fmt: skip
 
 _SINGLE, _DOUBLE, _START = int(Phase.SINGLE), int(Phase.DOUBLE), int(Phase.START)
@@ -45,6 +48,104 @@ def _rpy(r: list[float]) -> tuple[float, float, float]:
     """(roll, pitch, yaw) [rad] of a row-major rotation matrix (9 floats, MuJoCo's ``xmat``),
     R = Rz(yaw) Ry(pitch) Rx(roll)."""
     return math.atan2(r[7], r[8]), math.asin(max(-1.0, min(1.0, -r[6]))), math.atan2(r[3], r[0])
+
+
+class AnkleCop:
+    """Each foot's centre of pressure, measured and implied by its ankle torques (the log's
+    ``cop`` and ``ankle_cop`` columns), in the sole frame on the contact plane [m].
+
+    Measured: the contact wrench's CoP, ``c = (-(m_y + h f_x) / f_z, (m_x - h f_y) / f_z)`` for the
+    ground's force f and moment m about the sole site, h the site's height above the contact
+    plane (as :meth:`sim.sensors.FootSensors.read`).
+
+    Implied: the foot below its two lowest hinge joints (ankle roll and pitch) in quasi-static
+    balance. For each of the two joints (axis u through the anchor p, in the sole frame) the
+    joint's generalized force tau (MuJoCo's ``qfrc_actuator + qfrc_passive``: the servo and its
+    damping) plus the moments about u of the ground's force f at a CoP c on the contact plane,
+    of its torsional moment n about the sole normal (the measured one) and of the weight G of
+    the joint's subtree at its centre of mass r vanish::
+
+        tau + u . ((c - p) x f + n e_z + (r - p) x G) = 0
+
+    two equations affine in c = (c_x, c_y), solved exactly. While the sole rests flat the two
+    CoPs agree to the foot's inertia (within 1.2 mm over a 4-step walk of the bundled legs in
+    single support). When the ankle's torque asks more than the contact rectangle can react, the
+    implied CoP leaves the rectangle while the measured one stays pinned at its edge, and the
+    foot starts to roll about that edge (a -y push of 25 N s early in the legs' single support:
+    8 mm beyond it at the onset); once the foot rotates, its acceleration breaks the balance above
+    and the implied CoP only scatters about the edge. Beyond the thesis; a diagnostic only (the
+    controller does not see it).
+    """
+
+    def __init__(self, plant: MujocoPlant, threshold: float) -> None:
+        m = plant.model
+        self.plant = plant
+        self.threshold = float(threshold)
+        self._sites = [int(i) for i in plant.sole_site]
+        self._height = [float(h) for h in plant.sensors.sensor_height]
+        # per foot: the two lowest hinge joints above the sole (joint id, dof, its body)
+        self._joints: list[list[tuple[int, int, int]]] = []
+        for site in self._sites:
+            found: list[tuple[int, int, int]] = []
+            body = int(m.site_bodyid[site])
+            while body > 0 and len(found) < 2:
+                start, num = int(m.body_jntadr[body]), int(m.body_jntnum[body])
+                for j in range(start + num - 1, start - 1, -1):
+                    if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE and len(found) < 2:
+                        found.append((j, int(m.jnt_dofadr[j]), body))
+                body = int(m.body_parentid[body])
+            if len(found) < 2:
+                raise ValueError("model: a sole needs two hinge joints above it (ankle pitch, roll)")
+            self._joints.append(found)
+        self._gravity = np.array(m.opt.gravity, dtype=float)
+
+    def read(self) -> tuple[list[float], list[float]]:
+        """(measured, implied): each (left x, left y, right x, right y) [m], sole frame; NaN for a
+        foot whose normal force is at most the threshold [N] (or whose implied CoP is singular)."""
+        d, m = self.plant.data, self.plant.model
+        w = self.plant.sensors.ground_wrenches(d, noise=False)
+        nan = math.nan
+        meas: list[float] = []
+        implied: list[float] = []
+        for i, site in enumerate(self._sites):
+            f, mo = w[i, 0:3], w[i, 3:6]
+            fz = float(f[2])
+            if fz <= self.threshold:
+                meas += [nan, nan]
+                implied += [nan, nan]
+                continue
+            h = self._height[i]
+            cx = -(mo[1] + h * f[0]) / fz
+            cy = (mo[0] - h * f[1]) / fz
+            c = np.array([cx, cy, -h])
+            n = float((mo - np.cross(c, f))[2])  # torsional moment about the normal at the CoP
+            meas += [float(cx), float(cy)]
+            rot = d.site_xmat[site].reshape(3, 3)
+            o = d.site_xpos[site]
+            rows, rhs = [], []
+            for jnt, dof, body in self._joints[i]:
+                u = rot.T @ d.xaxis[jnt]
+                p = rot.T @ (d.xanchor[jnt] - o)
+                r = rot.T @ (d.subtree_com[body] - o)
+                g = rot.T @ (self._gravity * m.body_subtreemass[body])
+                tau = float(d.qfrc_actuator[dof] + d.qfrc_passive[dof])
+                # tau + u.((c - p) x f) + n u_z + u.((r - p) x g) = 0, c = (x, y, -h)
+                ax = -u[1] * f[2] + u[2] * f[1]
+                ay = u[0] * f[2] - u[2] * f[0]
+                b = h * (u[0] * f[1] - u[1] * f[0]) - u @ np.cross(p, f) + n * u[2]
+                b += u @ np.cross(r - p, g)
+                rows.append((ax, ay))
+                rhs.append(-tau - b)
+            (a00, a01), (a10, a11) = rows
+            det = a00 * a11 - a01 * a10
+            if abs(det) <= 1e-9 * fz * fz:
+                implied += [nan, nan]
+                continue
+            implied += [
+                float((a11 * rhs[0] - a01 * rhs[1]) / det),
+                float((-a10 * rhs[0] + a00 * rhs[1]) / det),
+            ]
+        return meas, implied
 
 
 def log_csv(log: dict[str, np.ndarray]) -> str:
@@ -63,9 +164,13 @@ def log_csv(log: dict[str, np.ndarray]) -> str:
     base body, roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)); the stance sole's roll and
     pitch ``stance_tilt_roll``, ``stance_tilt_pitch`` [rad] (MuJoCo's site, the same convention;
     its yaw is ``stance_yaw``: a sole on a ramp up along x has pitch minus the slope, one rolling
-    on its outer edge a roll). A value that does not exist at
-    a sample (the swing reference in double support, a margin with no foot loaded) is an empty
-    field."""
+    on its outer edge a roll); each foot's centre of pressure ``cop_<side>_x``, ``cop_<side>_y``
+    [m] (the contact wrench's, in its sole frame: compare with the foot rectangle) and the one
+    its ankle torques imply, ``ankle_cop_<side>_x``, ``ankle_cop_<side>_y`` [m] (:class:`AnkleCop`:
+    equal to ``cop`` while the foot rests flat; outside the rectangle when the ankle asks more than
+    the sole can react, as the foot starts to roll about its edge). A value that does not exist at
+    a sample (the swing reference in double support, a margin with no foot loaded, the CoP of
+    a foot that carries no load) is an empty field."""
     names: list[str] = []
     cols: list[np.ndarray] = []
     for key, width in LOG_COLUMNS.items():
@@ -169,6 +274,7 @@ class WalkRecorder:
         self._ns_capacity = max(2, max_tick_samples)
         self._ns_interval = 1
         self._ns_calls = 0
+        self._cop = AnkleCop(plant, plant.sensors.params.contact_threshold)
         self._site_xpos = plant.data.site_xpos
         self._qpos = plant.data.qpos
         self._acc = [0.0] * 7  # sums: com xy², com z², zmp f², zmp raw², n, swing², n_swing
@@ -242,6 +348,7 @@ class WalkRecorder:
         c_left, c_right = st.contact.tolist()
         w = self.plant.sensors.ground_wrenches(d, noise=False)  # (no draw of the generator)
         s_roll, s_pitch, s_yaw = _rpy(xm)
+        cop, ankle_cop = self._cop.read()
         self._log.append(
             [
                 st.t, st.phase, i_st,
@@ -259,6 +366,7 @@ class WalkRecorder:
                 float(w[0, 2]), float(w[1, 2]),
                 *_rpy(d.xmat[self.plant.base_id].tolist()),
                 s_roll, s_pitch,
+                *cop, *ankle_cop,
             ]
         )  # fmt: skip
 

@@ -1144,7 +1144,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--log", metavar="OUT.csv", default=None,
         help="write the walk's time series (CoM, ZMP, feet, contacts, sole forces, base and "
-        "stance-sole orientation; 100 Hz) as CSV",
+        "stance-sole orientation, the soles' centres of pressure; 100 Hz) as CSV",
     )  # fmt: skip
     p.add_argument("--plots", metavar="DIR", default=None, help="write figures 4.11-4.14, 5.1-5.4")
     out = p.add_mutually_exclusive_group()
