@@ -16,7 +16,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from sim.plant import MujocoPlant
+from sim.plant import MujocoPlant, PlantError
 from wbc_qp.walking import ControllerStatus, Phase
 
 __all__ = ["LOG_COLUMNS", "LOG_COMPONENTS", "AnkleCop", "WalkRecorder", "log_csv"]
@@ -56,7 +56,7 @@ class AnkleCop:
 
     Measured: the contact wrench's CoP, ``c = (-(m_y + h f_x) / f_z, (m_x - h f_y) / f_z)`` for the
     ground's force f and moment m about the sole site, h the site's height above the contact
-    plane (as :meth:`sim.sensors.FootSensors.read`).
+    plane (as :meth:`sim.sensors.FootForceTorque.read`).
 
     Implied: the foot below its two lowest hinge joints (ankle roll and pitch) in quasi-static
     balance. For each of the two joints (axis u through the anchor p, in the sole frame) the
@@ -95,7 +95,7 @@ class AnkleCop:
                         found.append((j, int(m.jnt_dofadr[j]), body))
                 body = int(m.body_parentid[body])
             if len(found) < 2:
-                raise ValueError("model: a sole needs two hinge joints above it (ankle pitch, roll)")
+                raise PlantError("model: a sole needs two hinge joints above it (ankle pitch, roll)")
             self._joints.append(found)
         self._gravity = np.array(m.opt.gravity, dtype=float)
 
