@@ -99,11 +99,12 @@ class AnkleCop:
             self._joints.append(found)
         self._gravity = np.array(m.opt.gravity, dtype=float)
 
-    def read(self) -> tuple[list[float], list[float]]:
-        """(measured, implied): each (left x, left y, right x, right y) [m], sole frame; NaN for a
-        foot whose normal force is at most the threshold [N] (or whose implied CoP is singular)."""
+    def read(self, w: np.ndarray) -> tuple[list[float], list[float]]:
+        """(measured, implied): each (left x, left y, right x, right y) [m], sole frame, for the
+        ground's wrenches ``w`` (2, 6) on the feet at the current state
+        (:meth:`sim.sensors.FootForceTorque.ground_wrenches`); NaN for a foot whose normal force
+        is at most the threshold [N] (or whose implied CoP is singular)."""
         d, m = self.plant.data, self.plant.model
-        w = self.plant.sensors.ground_wrenches(d, noise=False)
         nan = math.nan
         meas: list[float] = []
         implied: list[float] = []
@@ -348,7 +349,7 @@ class WalkRecorder:
         c_left, c_right = st.contact.tolist()
         w = self.plant.sensors.ground_wrenches(d, noise=False)  # (no draw of the generator)
         s_roll, s_pitch, s_yaw = _rpy(xm)
-        cop, ankle_cop = self._cop.read()
+        cop, ankle_cop = self._cop.read(w)
         self._log.append(
             [
                 st.t, st.phase, i_st,

@@ -495,8 +495,10 @@ def test_walk_log_csv_ankle_cop_balances_the_measured_cop(tmp_path: Path) -> Non
     the foot rectangle, and a foot without load has neither (empty fields)."""
     import csv
 
+    from sim.robots import get_robot
     from wbc_qp.walking import Phase
 
+    feet = get_robot("legs").feet  # the contact rectangles of the walking robot's description
     out = tmp_path / "walk.csv"
     assert sim_main(["walk", "--steps", "4", "--log", str(out)]) == 0
     rows = list(csv.DictReader(out.open()))
@@ -515,8 +517,9 @@ def test_walk_log_csv_ankle_cop_balances_the_measured_cop(tmp_path: Path) -> Non
         err = np.abs(ank - cop)
         assert float(np.median(err)) < 5e-4 and float(err.max()) < 2.5e-3
         assert np.ptp(cop[:, 0]) > 0.03  # the CoP travels along the sole (d_ss 0.05 m)
-        # inside the bundled legs' foot rectangle (legs.toml: x -0.08 .. 0.13 m, |y| <= 0.08 m)
-        assert cop[:, 0].min() > -0.08 and cop[:, 0].max() < 0.13 and np.abs(cop[:, 1]).max() < 0.08
+        r = feet[side]  # inside the foot rectangle
+        assert cop[:, 0].min() > r.x_min and cop[:, 0].max() < r.x_max
+        assert cop[:, 1].min() > r.y_min and cop[:, 1].max() < r.y_max
         swing = single & (stance != i) & (col(f"normal_force_{side}") < 1.0)
         assert swing.sum() > 100 and np.isnan(col(f"cop_{side}_x")[swing]).all()
         assert np.isnan(col(f"ankle_cop_{side}_y")[swing]).all()
