@@ -72,9 +72,18 @@ class Scenario(NamedTuple):
 #: The thesis' own controller on this model: the corrected stabilizer (4.10) without this
 #: project's CoM velocity damping, and plain ``q + δq`` servo references (no load feed-forward:
 #: table A.1's I gain of 1 is negligible next to P = 3000, so the thesis' servos were P(D) too),
-#: the quintic swing of table 4.3 (``swing_cruise`` 0), and the stop step at the walk's period
-#: (``stop_min_period`` 0).
-THESIS = {"com_damping": 0.0, "load_feedforward": "none", "swing_cruise": 0.0, "stop_min_period": 0.0}
+#: the quintic swing of table 4.3 (``swing_cruise`` 0), the stop step at the walk's period
+#: (``stop_min_period`` 0) and the torso orientation gain K_0,or of table A.1 (55 1/s on every
+#: axis; Talos' description lowers its roll gain, which the thesis' controller without the CoM
+#: velocity damping does not carry: with it its constant-z_ref row, 10 quick steps on Talos,
+#: fell after 3, 10 / 10 with 55).
+THESIS = {
+    "com_damping": 0.0,
+    "load_feedforward": "none",
+    "swing_cruise": 0.0,
+    "stop_min_period": 0.0,
+    "torso_orientation_gain": (55.0, 55.0, 55.0),
+}
 
 #: (name, description, thesis outcome, steps, quick steps, parameter overrides, controllers);
 #: a controller "qp+zmp" is the QP with the soft ZMP support constraint (``zmp_constraint``).

@@ -26,6 +26,7 @@ def test_scenario_table() -> None:
             assert {r.params.controller for r in full if r.name == s.name} == {"pinv", "qp"}
             assert s.params.com_damping == THESIS["com_damping"]
             assert s.params.load_feedforward == THESIS["load_feedforward"]
+            assert s.params.torso_orientation_gain == (55.0, 55.0, 55.0)  # table A.1's K_0,or
             p = s.params
             assert (p.period, p.double_support_ratio, p.single_support_length) == (1.0, 0.1, 0.05)
     by = {(s.name, s.params.controller): s.params for s in full}
@@ -37,6 +38,19 @@ def test_scenario_table() -> None:
     for q, f in zip(quick, full, strict=True):
         assert q.params.steps <= f.params.steps
         assert replace(q.params, steps=f.params.steps) == f.params
+
+
+def test_thesis_rows_run_table_a1_torso_gain_on_every_robot() -> None:
+    """On Talos' walk defaults (its description lowers the torso roll gain) the thesis rows keep
+    table A.1's K_0,or = 55 1/s on every axis; the project's rows keep the description's."""
+    from sim.walk import walk_parameters
+
+    base = walk_parameters("talos")
+    assert base.torso_orientation_gain != (55.0, 55.0, 55.0)
+    for s in scenarios(quick=True, base=base):
+        thesis = s.name in ("no_stabilizer", "stabilizer", "constant_height", "no_replan")
+        want = (55.0, 55.0, 55.0) if thesis else base.torso_orientation_gain
+        assert s.params.torso_orientation_gain == want, s.name
 
 
 def test_parallel_runner_matches_direct_run() -> None:

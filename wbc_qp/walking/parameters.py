@@ -124,7 +124,10 @@ class WalkingParameters:
         foot. 0 (default) is the straight walk, unchanged. Positive turns left.
     Control
         ``controller`` ``"qp"`` | ``"pinv"``; ``qp_solver`` (qpsolvers name); ``qp_damping`` μ of
-        the QP's ``μ |q̇|²`` (regularises near-singular postures); ``zmp_constraint`` (QP: the
+        the QP's ``μ |q̇|²`` (regularises near-singular postures); ``torso_orientation_gain``
+        (roll, pitch, yaw) [1/s], K_0,or of the torso orientation task (3.34, A.1: 55 on every
+        axis, the default; a robot's description may set its own: Talos' README push map);
+        ``zmp_constraint`` (QP: the
         LIPM ZMP predicted from the one-tick change of the CoM velocity inside the support
         polygon, :class:`wbc_qp.ZmpConstraint`; a hard constraint that, at 1 ms, leaves the
         stabilizer's CoM command little room: off by default, a 4-step walk with it fell in
@@ -284,6 +287,7 @@ class WalkingParameters:
     k_zy: float = 10.0
     zmp_constraint: bool = False
     qp_damping: float = 0.1
+    torso_orientation_gain: tuple[float, float, float] = (55.0, 55.0, 55.0)
     com_damping: float = 20.0
     com_height_offset: float = 0.0
     load_feedforward: str = "lipm"
@@ -362,6 +366,7 @@ class WalkingParameters:
             )
         check_number("com_damping", self.com_damping, 0.0, 100.0)
         check_number("qp_damping", self.qp_damping, 0.0, 1.0)
+        self._check_torso_gain()
         check_number("com_height_offset", self.com_height_offset, -0.15, 0.1, "m")
         check_number("compensator_gain", self.compensator_gain, 0.0, 1.0, open_low=True)
         check_number("landing_ankle_kp", self.landing_ankle_kp, 0.0, 3000.0, "N m/rad")
@@ -525,7 +530,27 @@ class WalkingParameters:
             control_period=1.0 / self.control_rate,
             solver=self.qp_solver,
             damping=self.qp_damping,
+            torso_orientation_gain=self.torso_orientation_gain,
         )
+
+    def _check_torso_gain(self) -> None:
+        """``torso_orientation_gain``: three numbers (roll, pitch, yaw) [1/s] in (0, 1000], each
+        below 2 / ``gain_time`` (the one-tick update δq = q̇ δt of (4.12) stays a contraction);
+        stored as a tuple (a description's TOML array arrives as a list)."""
+        name = "torso_orientation_gain"
+        value = self.torso_orientation_gain
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 3:
+            raise WalkingParameterError(
+                f"{name} must be three gains (roll, pitch, yaw) in (0, 1000] 1/s, got {value!r}"
+            )
+        high = min(1000.0, 2.0 / self.gain_time)
+        for i, k in enumerate(value):
+            check_number(f"{name}[{i}]", k, 0.0, high, "1/s", open_low=True)
+            if float(k) >= 2.0 / self.gain_time:
+                raise WalkingParameterError(
+                    f"{name}[{i}] must be below 2 / gain_time = {2.0 / self.gain_time:g} 1/s, got {k!r}"
+                )
+        object.__setattr__(self, name, tuple(float(k) for k in value))
 
     def to_dict(self) -> dict[str, Any]:
         """The parameters as a JSON-ready dict."""
