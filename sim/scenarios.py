@@ -74,9 +74,9 @@ class Scenario(NamedTuple):
 #: table A.1's I gain of 1 is negligible next to P = 3000, so the thesis' servos were P(D) too),
 #: the quintic swing of table 4.3 (``swing_cruise`` 0), the stop step at the walk's period
 #: (``stop_min_period`` 0) and the torso orientation gain K_0,or of table A.1 (55 1/s on every
-#: axis; Talos' description lowers its roll gain, which the thesis' controller without the CoM
-#: velocity damping does not carry: with it its constant-z_ref row, 10 quick steps on Talos,
-#: fell after 3, 10 / 10 with 55).
+#: axis, whatever a robot's description sets: with Talos' roll gain lowered to 10 1/s the
+#: thesis' controller, without the CoM velocity damping, fell in its constant-z_ref row, 10 quick
+#: steps, after 3; 10 / 10 with 55).
 THESIS = {
     "com_damping": 0.0,
     "load_feedforward": "none",

@@ -41,12 +41,11 @@ def test_scenario_table() -> None:
 
 
 def test_thesis_rows_run_table_a1_torso_gain_on_every_robot() -> None:
-    """On Talos' walk defaults (its description lowers the torso roll gain) the thesis rows keep
-    table A.1's K_0,or = 55 1/s on every axis; the project's rows keep the description's."""
+    """On walk defaults with other torso gains (a description may set them) the thesis rows keep
+    table A.1's K_0,or = 55 1/s on every axis; the project's rows keep the defaults'."""
     from sim.walk import walk_parameters
 
-    base = walk_parameters("talos")
-    assert base.torso_orientation_gain != (55.0, 55.0, 55.0)
+    base = walk_parameters("talos", torso_orientation_gain=(10.0, 80.0, 55.0))
     for s in scenarios(quick=True, base=base):
         thesis = s.name in ("no_stabilizer", "stabilizer", "constant_height", "no_replan")
         want = (55.0, 55.0, 55.0) if thesis else base.torso_orientation_gain

@@ -28,33 +28,22 @@ def test_talos_walk_parameters_come_from_its_description(talos_walk) -> None:  #
     assert abs(sim.controller.z_home - 0.877) < 1e-3  # CoM height of the reduced model
 
 
-def test_torso_gains_come_from_the_description_into_the_wbc(talos_walk) -> None:  # type: ignore[no-untyped-def]
-    """Talos' torso orientation gains (its [walk] table, read here from the TOML file) reach the
-    WBC's torso task; the bundled legs keep the thesis' K_0,or = 55 1/s on every axis (A.1)."""
-    from pathlib import Path
-
-    import sim.robots
-    from wbc_qp.robot import tomllib  # (tomli before Python 3.11)
-
-    sim_, _ = talos_walk
-    toml = Path(sim.robots.__file__).parent / "talos.toml"
-    gains = tomllib.loads(toml.read_text())["walk"]["torso_orientation_gain"]
-    assert sim_.params.torso_orientation_gain == tuple(gains) != (55.0, 55.0, 55.0)
-    np.testing.assert_array_equal(np.diag(sim_.controller.wbc.torso_task.gain), gains)
+def test_torso_gains_reach_the_wbc() -> None:
+    """``torso_orientation_gain`` (roll, pitch, yaw) reaches the WBC's torso task (its diagonal
+    gain matrix); the default is table A.1's K_0,or = 55 1/s on every axis."""
     legs = WalkSimulation(walk_parameters("legs", steps=1))
     np.testing.assert_array_equal(np.diag(legs.controller.wbc.torso_task.gain), [55.0] * 3)
+    talos = WalkSimulation(walk_parameters("talos", steps=1, torso_orientation_gain=(10, 80, 55)))
+    np.testing.assert_array_equal(np.diag(talos.controller.wbc.torso_task.gain), [10.0, 80.0, 55.0])
 
 
 def test_torso_gains_are_checked() -> None:
     from sim.walk import WalkParameterError, WalkParameters
 
     for bad in ((10.0, 80.0), (0.0, 55.0, 55.0), (55.0, -1.0, 55.0), (55.0, 55.0, float("nan")),
-                (55.0, 250.0, 55.0), "55", None):  # fmt: skip
+                (55.0, 1001.0, 55.0), "55", None):  # fmt: skip
         with pytest.raises(WalkParameterError, match="torso_orientation_gain"):
             WalkParameters(torso_orientation_gain=bad)  # type: ignore[arg-type]
-    # 250 1/s is 2 / gain_time at the default 8 ms; a longer gain time lowers that bound
-    with pytest.raises(WalkParameterError, match=r"torso_orientation_gain\[0\].*\(0, 100\]"):
-        WalkParameters(gain_time=0.02, torso_orientation_gain=(150.0, 55.0, 55.0))
     p = WalkParameters(torso_orientation_gain=[10, 80, 55])  # type: ignore[arg-type]
     assert p.torso_orientation_gain == (10.0, 80.0, 55.0)  # a TOML array is stored as a tuple
 

@@ -126,7 +126,7 @@ class WalkingParameters:
         ``controller`` ``"qp"`` | ``"pinv"``; ``qp_solver`` (qpsolvers name); ``qp_damping`` μ of
         the QP's ``μ |q̇|²`` (regularises near-singular postures); ``torso_orientation_gain``
         (roll, pitch, yaw) [1/s], K_0,or of the torso orientation task (3.34, A.1: 55 on every
-        axis, the default; a robot's description may set its own: Talos' README push map);
+        axis, the default; a robot's description may set its own, README: Talos' push map);
         ``zmp_constraint`` (QP: the
         LIPM ZMP predicted from the one-tick change of the CoM velocity inside the support
         polygon, :class:`wbc_qp.ZmpConstraint`; a hard constraint that, at 1 ms, leaves the
@@ -534,22 +534,16 @@ class WalkingParameters:
         )
 
     def _check_torso_gain(self) -> None:
-        """``torso_orientation_gain``: three numbers (roll, pitch, yaw) [1/s] in (0, 1000], each
-        below 2 / ``gain_time`` (the one-tick update δq = q̇ δt of (4.12) stays a contraction);
-        stored as a tuple (a description's TOML array arrives as a list)."""
+        """``torso_orientation_gain``: three numbers (roll, pitch, yaw) [1/s] in (0, 1000] (the WBC
+        checks them against ``gain_time``); stored as a tuple (a TOML array arrives as a list)."""
         name = "torso_orientation_gain"
         value = self.torso_orientation_gain
         if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 3:
             raise WalkingParameterError(
                 f"{name} must be three gains (roll, pitch, yaw) in (0, 1000] 1/s, got {value!r}"
             )
-        high = min(1000.0, 2.0 / self.gain_time)
         for i, k in enumerate(value):
-            check_number(f"{name}[{i}]", k, 0.0, high, "1/s", open_low=True)
-            if float(k) >= 2.0 / self.gain_time:
-                raise WalkingParameterError(
-                    f"{name}[{i}] must be below 2 / gain_time = {2.0 / self.gain_time:g} 1/s, got {k!r}"
-                )
+            check_number(f"{name}[{i}]", k, 0.0, 1000.0, "1/s", open_low=True)
         object.__setattr__(self, name, tuple(float(k) for k in value))
 
     def to_dict(self) -> dict[str, Any]:
