@@ -44,6 +44,9 @@ def test_torso_gains_are_checked() -> None:
                 (55.0, 1001.0, 55.0), "55", None):  # fmt: skip
         with pytest.raises(WalkParameterError, match="torso_orientation_gain"):
             WalkParameters(torso_orientation_gain=bad)  # type: ignore[arg-type]
+    # beyond 2 / gain_time (250 1/s at 8 ms) the WBC's discrete P loop is unstable: named
+    with pytest.raises(WalkParameterError, match=r"gain_time .*torso_orientation_gain 300 1/s"):
+        WalkParameters(torso_orientation_gain=(300.0, 55.0, 55.0))
     p = WalkParameters(torso_orientation_gain=[10, 80, 55])  # type: ignore[arg-type]
     assert p.torso_orientation_gain == (10.0, 80.0, 55.0)  # a TOML array is stored as a tuple
 

@@ -158,7 +158,7 @@ class WbcParameters:
         if not (0.0 < float(self.priority_scale) <= 1.0):
             raise WbcInputError(f"priority_scale must be in (0, 1], got {self.priority_scale!r}")
         check_positive("position_margin", self.position_margin, allow_zero=True)
-        kmax = 0.0
+        kmax, kname = 0.0, ""
         for name in (
             "com_gain",
             "swing_position_gain",
@@ -170,11 +170,12 @@ class WbcParameters:
                 raise WbcInputError(
                     f"{name} must be 3 finite gains in [0, inf) [1/s], got {getattr(self, name)}"
                 )
-            kmax = max(kmax, float(g.max()))
+            if float(g.max()) > kmax:
+                kmax, kname = float(g.max()), name
         if kmax * self.gain_time >= 2.0:
             raise WbcInputError(
-                f"gain_time must be < 2 / max gain = {2.0 / kmax:.4f} s (discrete P loop stability), "
-                f"got {self.gain_time}"
+                f"gain_time must be < 2 / max gain = {2.0 / kmax:.4f} s (the largest, {kname} "
+                f"{kmax:g} 1/s; discrete P loop stability), got {self.gain_time}"
             )
         if self.velocity_mode not in VELOCITY_MODES:
             raise WbcInputError(
